@@ -1,0 +1,88 @@
+"""Pre-installed behaviours (robot firmware): obstacle avoidance, wandering, beacon seeking."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .interface import Action, Sense
+
+IR_STATES = ("both", "left", "right", "none")
+
+
+def ir_state(left: bool, right: bool) -> str:
+    """Name of an IR-pair situation."""
+    if left and right:
+        return "both"
+    if left:
+        return "left"
+    if right:
+        return "right"
+    return "none"
+
+
+@dataclass(slots=True)
+class Avoider:
+    """Hand-coded obstacle avoidance on the IR pair, with hysteresis.
+
+    Turns away from the triggered side (right when both) and keeps turning that way until both
+    are clear, then drives forward for ``escape`` loops (turning again the same way if anything
+    triggers meanwhile), so it neither dithers in corners nor fights the task's own turns. [interpretation] the bumper alone does not
+    trigger a turn: turning on the spot cannot free a round robot from a contact.
+    """
+
+    turn: Action | None = None
+    hold: int = 0
+    escape: int = 8
+
+    def action(self, sense: Sense) -> Action | None:
+        """The avoiding turn while anything is triggered, then ``escape`` loops forward; else None."""
+        if sense.ir_left or sense.ir_right:
+            if self.turn is None:
+                self.turn = Action.LEFT if sense.ir_right and not sense.ir_left else Action.RIGHT
+            self.hold = self.escape
+            return self.turn
+        if self.turn is not None and self.hold > 0:
+            self.hold -= 1
+            return Action.FORWARD
+        self.turn = None
+        return None
+
+
+@dataclass(slots=True)
+class Wander:
+    """Random exploration: drive straight for a while, then spin on the spot to scan.
+
+    Durations are drawn from the robot's own generator, so the walk is reproducible.
+    """
+
+    ticks_left: int = 0
+    spinning: bool = False
+    turn: Action = Action.LEFT
+
+    def action(self, rng: np.random.Generator) -> Action:
+        if self.ticks_left <= 0:
+            self.spinning = not self.spinning
+            self.ticks_left = int(rng.integers(15, 45)) if self.spinning else int(rng.integers(20, 60))
+            self.turn = Action.LEFT if rng.random() < 0.5 else Action.RIGHT
+        self.ticks_left -= 1
+        return self.turn if self.spinning else Action.FORWARD
+
+
+def avoid_or(avoider: Avoider, sense: Sense, otherwise: Callable[[], Action]) -> Action:
+    """Avoidance overrides while triggered; else ``otherwise()`` (called only then)."""
+    turn = avoider.action(sense)
+    return turn if turn is not None else otherwise()
+
+
+def beacon_seek(sense: Sense, avoider: Avoider, wander: Wander, rng: np.random.Generator) -> Action:
+    """Hand-coded seeking: turn towards a seen beacon, approach it, else wander; avoidance first."""
+    if sense.beacon_left and sense.beacon_right:
+        return Action.STOP if (sense.ir_left or sense.ir_right) else Action.FORWARD
+    if sense.beacon_left:
+        return Action.LEFT
+    if sense.beacon_right:
+        return Action.RIGHT
+    return avoid_or(avoider, sense, lambda: wander.action(rng))

@@ -1,0 +1,216 @@
+"""The robot's firmware: the generation cycle evaluate -> seek -> exchange -> learn (PEGA-SPEC §3).
+
+``Brain.step(sense)`` is pure apart from the brain's own state and its own seeded generator:
+the same sequence of senses gives the same commands and records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import protocol
+from .config import BrainConfig
+from .genome import bits_to_str
+from .interface import Action, Command, GenerationRecord, Phase, Sense
+from .operator import pega_step
+from .tasks import Context, Meter, get_task
+
+
+@dataclass(slots=True)
+class BrainStats:
+    """Firmware counters, reported in the run summary."""
+
+    frames_bad: int = 0
+    retransmits: int = 0
+    exchanges_ok: int = 0
+    exchanges_failed: int = 0
+    seek_timeouts: int = 0
+
+
+class Brain:
+    """One robot's PEGA firmware. Holds exactly two strings: current and best-so-far."""
+
+    def __init__(self, robot_id: int, cfg: BrainConfig, rng: np.random.Generator):
+        self.id = robot_id
+        self.cfg = cfg
+        self.rng = rng
+        self.task = get_task(cfg.task)
+        self.layout = self.task.layout
+        self.current = self.layout.random(rng)
+        self.choices = self.layout.decode(self.current)
+        self.best: np.ndarray | None = None
+        self.best_fitness = -1.0
+        self.generation = 0
+        self.phase = Phase.EVALUATE
+        self.meter = Meter()
+        self.ctx = Context(rng)
+        self.stats = BrainStats()
+        self._eval_ticks = cfg.ticks(cfg.eval_s)
+        self._seek_ticks = cfg.ticks(cfg.seek_s)
+        self._hello_ticks = cfg.ticks(cfg.hello_period_s)
+        self._retry_ticks = cfg.ticks(cfg.retry_s)
+        self._exchange_ticks = cfg.ticks(cfg.exchange_timeout_s)
+        self._phase_tick = 0
+        self._pending: bytes | None = None
+        self._reset_exchange()
+        self.fitness: float | None = None
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _reset_exchange(self) -> None:
+        self.partner: int | None = None
+        self.remote: np.ndarray | None = None
+        self.remote_fitness: float | None = None
+        self._their_ack = False
+        self._closing = False
+        self._last_frame: bytes | None = None
+        self._retries = 0
+        self._quiet = 0
+        self._exchange_start = 0
+
+    def _send(self, frame: bytes) -> None:
+        self._pending = frame
+        self._last_frame = frame
+
+    def _jitter(self, base: int) -> int:
+        return base + int(self.rng.integers(0, base // 2 + 1))
+
+    # -- the cycle ---------------------------------------------------------------------------
+    def step(self, sense: Sense) -> tuple[Command, GenerationRecord | None]:
+        """Advance one control loop: the command for this loop and, at a generation end, its record."""
+        if self.phase == Phase.DONE:
+            return Command(Action.STOP, phase=Phase.DONE), None
+        frames = []
+        for raw in sense.rx:
+            frame = protocol.parse(raw)
+            if frame is None:
+                self.stats.frames_bad += 1
+            elif frame.src != self.id and frame.dst in (self.id, protocol.BROADCAST):
+                frames.append(frame)
+        record = None
+        if self.phase == Phase.EVALUATE:
+            action = self._evaluate(sense)
+        elif self.phase == Phase.SEEK:
+            action, record = self._seek(sense, frames)
+        else:
+            action, record = self._exchange(sense, frames)
+        tx = None
+        if self._pending is not None and not sense.tx_busy:
+            tx, self._pending = self._pending, None
+        beacon = self.phase in (Phase.SEEK, Phase.EXCHANGE)
+        return Command(int(action), beacon, tx, int(self.phase)), record
+
+    def _evaluate(self, sense: Sense) -> Action:
+        self.meter.count(sense)
+        action = self.task.eval_action(sense, self.choices, self.ctx)
+        self._phase_tick += 1
+        if self._phase_tick >= self._eval_ticks:
+            self.phase, self._phase_tick = Phase.SEEK, 0
+            self._next_hello = int(self.rng.integers(0, self._hello_ticks + 1))
+            self.ctx.cycle = 0
+        return action
+
+    def _seek(self, sense: Sense, frames) -> tuple[Action, GenerationRecord | None]:
+        for f in frames:
+            if f.kind == protocol.HELLO or (f.kind == protocol.DATA and f.dst == self.id):
+                self._link(f, sense.tick)
+                return self._exchange(sense, [f])
+        self._phase_tick += 1
+        if self._phase_tick >= self._seek_ticks:
+            self.stats.seek_timeouts += 1
+            return Action.STOP, self._finish(sense.tick)
+        if self._phase_tick >= self._next_hello and self._pending is None:
+            self._send(protocol.hello(self.id))
+            self._next_hello = self._phase_tick + self._jitter(self._hello_ticks)
+        return self.task.seek_action(sense, self.choices, self.ctx), None
+
+    def _link(self, frame, tick: int) -> None:
+        """An IR link to a seeking robot is established: start exchanging with it."""
+        if self.meter.seek_s is None:
+            self.meter.seek_s = self._phase_tick * self.cfg.tick_s
+        self.phase = Phase.EXCHANGE
+        self.partner = frame.src
+        self._exchange_start = self._phase_tick
+        self._pending = None
+
+    def _exchange(self, sense: Sense, frames) -> tuple[Action, GenerationRecord | None]:
+        self._phase_tick += 1
+        self._quiet += 1
+        for f in frames:
+            if f.src != self.partner:
+                continue
+            self._quiet = 0
+            if f.kind == protocol.HELLO:  # partner still seeking: it missed our DATA
+                self._send(protocol.data(self.id, f.src, self.current, self._fitness_now(),
+                                         self.remote is not None))
+            elif f.kind == protocol.DATA and f.dst == self.id:
+                if self.remote is None:
+                    self.remote, self.remote_fitness = f.bits, f.fitness
+                self._their_ack |= f.has_yours
+                if self._their_ack:
+                    self._send(protocol.ack(self.id, f.src))
+                    self._closing = True
+                else:
+                    self._send(protocol.data(self.id, f.src, self.current, self._fitness_now(), True))
+            elif f.kind == protocol.ACK and f.dst == self.id:
+                self._their_ack = True
+                if self.remote is not None:
+                    self._closing = True
+        if self._closing and self._pending is None and not sense.tx_busy:
+            self.stats.exchanges_ok += 1
+            return Action.STOP, self._finish(sense.tick)
+        timed_out = self._phase_tick - self._exchange_start >= self._exchange_ticks
+        if self._quiet >= self._retry_ticks and not timed_out and not self._closing:
+            if self._retries < self.cfg.max_retries and self._last_frame is not None:
+                self._retries += 1
+                self._quiet = -int(self.rng.integers(0, self._retry_ticks // 2 + 1))
+                self.stats.retransmits += 1
+                self._send(self._last_frame)
+            else:
+                timed_out = True
+        if timed_out:
+            return self._give_up(sense)
+        return Action.STOP, None
+
+    def _give_up(self, sense: Sense) -> tuple[Action, GenerationRecord | None]:
+        """The partner went silent: keep what arrived, else seek again while seek time remains."""
+        if self.remote is not None:
+            self.stats.exchanges_ok += 1
+            return Action.STOP, self._finish(sense.tick)
+        self.stats.exchanges_failed += 1
+        self._reset_exchange()
+        if self._phase_tick >= self._seek_ticks:
+            return Action.STOP, self._finish(sense.tick)
+        self.phase = Phase.SEEK
+        self._next_hello = self._phase_tick + self._jitter(self._hello_ticks)
+        return Action.STOP, None
+
+    def _fitness_now(self) -> float:
+        """Fitness of the current string, fixed when its evaluation (and seek) ends; updates best."""
+        if self.fitness is None:
+            self.fitness = float(self.task.fitness(self.meter))
+            if self.best is None or self.fitness > self.best_fitness:
+                self.best, self.best_fitness = self.current.copy(), self.fitness
+        return self.fitness
+
+    def _finish(self, tick: int) -> GenerationRecord:
+        """Learn (PEGA operator), emit the generation's record, start the next generation."""
+        fitness = self._fitness_now()
+        new, event = pega_step(self.current, fitness, self.best, self.best_fitness,
+                               self.remote, self.remote_fitness, self.rng,
+                               r=self.cfg.r, best_bit_p=self.cfg.best_bit_p)
+        record = GenerationRecord(
+            robot=self.id, generation=self.generation, t_sim=round((tick + 1) * self.cfg.tick_s, 6),
+            fitness=fitness, best_fitness=self.best_fitness, bits=bits_to_str(self.current),
+            best_bits=bits_to_str(self.best), partner=self.partner if self.remote is not None else None,
+            event=event, seek_s=self.meter.seek_s,
+        )
+        self.generation += 1
+        self.current, self.choices = new, self.layout.decode(new)
+        self.meter, self.fitness = Meter(), None
+        self._reset_exchange()
+        self._pending = None
+        self._phase_tick = 0
+        self.phase = Phase.DONE if self.generation >= self.cfg.generations else Phase.EVALUATE
+        return record

@@ -1,0 +1,87 @@
+"""Bit-string genomes: a layout of fields, each a choice among k options (PEGA-SPEC §2).
+
+A field with k choices takes ceil(log2 k) bits, most significant first; a code >= k decodes as
+``code % k`` (so code 3 of a 3-choice field is choice 0). Fields stand in layout order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Field:
+    """One situation of a string: its name and the names of its choices, in code order."""
+
+    name: str
+    choices: tuple[str, ...]
+
+    @property
+    def n_bits(self) -> int:
+        return max(1, math.ceil(math.log2(len(self.choices))))
+
+
+@dataclass(frozen=True, slots=True)
+class Layout:
+    """An ordered tuple of fields; knows how to decode, encode and draw strings."""
+
+    fields: tuple[Field, ...]
+
+    @property
+    def n_bits(self) -> int:
+        return sum(f.n_bits for f in self.fields)
+
+    def offsets(self) -> list[int]:
+        """Start bit of each field."""
+        out, pos = [], 0
+        for f in self.fields:
+            out.append(pos)
+            pos += f.n_bits
+        return out
+
+    def decode(self, bits: np.ndarray) -> tuple[int, ...]:
+        """Choice index of every field; ``bits`` is a uint8 array of 0/1 of length n_bits."""
+        if len(bits) != self.n_bits:
+            raise ValueError(f"string has {len(bits)} bits, layout needs {self.n_bits}")
+        out, pos = [], 0
+        for f in self.fields:
+            code = 0
+            for b in bits[pos : pos + f.n_bits]:
+                code = (code << 1) | int(b)
+            out.append(code % len(f.choices))
+            pos += f.n_bits
+        return tuple(out)
+
+    def encode(self, choices: tuple[int, ...] | list[int]) -> np.ndarray:
+        """The canonical string for a choice per field (inverse of decode on canonical codes)."""
+        if len(choices) != len(self.fields):
+            raise ValueError(f"{len(choices)} choices for {len(self.fields)} fields")
+        bits: list[int] = []
+        for f, c in zip(self.fields, choices):
+            if not 0 <= c < len(f.choices):
+                raise ValueError(f"choice {c} out of range for field {f.name!r}")
+            bits.extend((c >> (f.n_bits - 1 - i)) & 1 for i in range(f.n_bits))
+        return np.array(bits, dtype=np.uint8)
+
+    def random(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniformly random string."""
+        return rng.integers(0, 2, size=self.n_bits, dtype=np.uint8)
+
+    def describe(self, bits: np.ndarray) -> dict[str, str]:
+        """Field name -> chosen option name, for reports."""
+        return {f.name: f.choices[c] for f, c in zip(self.fields, self.decode(bits))}
+
+
+def bits_to_str(bits: np.ndarray) -> str:
+    """'0101…' text form used in records."""
+    return "".join("1" if b else "0" for b in bits)
+
+
+def str_to_bits(text: str) -> np.ndarray:
+    """Inverse of bits_to_str; raises ValueError on any character but 0 and 1."""
+    if any(ch not in "01" for ch in text):
+        raise ValueError(f"not a bit string: {text!r}")
+    return np.frombuffer(text.encode(), dtype=np.uint8) - ord("0")

@@ -1,0 +1,89 @@
+"""The robot's I/O contract: what the body gives the firmware each control loop, and what it gets back.
+
+The world serves these types; the firmware (the brain) consumes Sense and produces Command.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+
+class Action(IntEnum):
+    """Motor responses: the three a string can choose (codes 0-2) and STOP for firmware use."""
+
+    FORWARD = 0
+    LEFT = 1
+    RIGHT = 2
+    STOP = 3
+
+
+class Quadrant(IntEnum):
+    """Quadrant of the brightest light relative to the heading."""
+
+    FRONT = 0
+    RIGHT = 1
+    BACK = 2
+    LEFT = 3
+
+
+class Phase(IntEnum):
+    """What the brain is doing; reported in every command for monitors and the world."""
+
+    EVALUATE = 0
+    SEEK = 1
+    EXCHANGE = 2
+    DONE = 3
+
+
+PHASE_NAMES = {p.value: p.name.lower() for p in Phase}
+
+
+@dataclass(frozen=True, slots=True)
+class Sense:
+    """One control loop's sensor readings for one robot.
+
+    ir_left/ir_right: proximity IR sees an object nearer than the trigger threshold;
+    beacon_left/beacon_right: the IR sensors see a seeking robot's beacon;
+    light: Quadrant of the brightest light; bumper: touching anything;
+    rx: IR frames whose reception completed this loop (possibly corrupted);
+    tx_busy: own transmitter still sending a frame.
+    """
+
+    tick: int
+    ir_left: bool
+    ir_right: bool
+    light: int
+    bumper: bool
+    beacon_left: bool
+    beacon_right: bool
+    rx: tuple[bytes, ...] = ()
+    tx_busy: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """One control loop's outputs: a motor action, beacon on/off, an IR frame to start sending."""
+
+    action: int
+    beacon: bool = False
+    tx: bytes | None = None
+    phase: int = Phase.EVALUATE
+
+
+@dataclass(frozen=True, slots=True)
+class GenerationRecord:
+    """What a robot reports at the end of each generation (one line of generations.jsonl)."""
+
+    robot: int
+    generation: int
+    t_sim: float
+    fitness: float
+    best_fitness: float
+    bits: str
+    best_bits: str
+    partner: int | None
+    event: str
+    seek_s: float | None = None
+    pid: int = 0
+    run: int = 0

@@ -1,0 +1,81 @@
+"""Robot firmware: IR frames (CRC-16 checked) and the string-and-fitness exchange protocol.
+
+Frame layout, all integers big-endian:
+    type u8 | src u16 | dst u16 | payload ... | crc16 u16 (CRC-16/CCITT-FALSE over all before it)
+Types: HELLO (dst 0xFFFF, no payload), DATA (payload: flags u8, n_bits u8, fitness_centi u16,
+bits packed MSB-first), ACK (no payload). DATA flag bit 0 = "I already hold your DATA".
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+HELLO, DATA, ACK = 1, 2, 3
+BROADCAST = 0xFFFF
+_HEADER = struct.Struct(">BHH")
+
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF)."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """A decoded, checksum-verified frame."""
+
+    kind: int
+    src: int
+    dst: int
+    bits: np.ndarray | None = None
+    fitness: float | None = None
+    has_yours: bool = False
+
+
+def _seal(body: bytes) -> bytes:
+    return body + struct.pack(">H", crc16(body))
+
+
+def hello(src: int) -> bytes:
+    """A broadcast 'I am seeking' frame."""
+    return _seal(_HEADER.pack(HELLO, src, BROADCAST))
+
+
+def ack(src: int, dst: int) -> bytes:
+    """Acknowledge the partner's DATA."""
+    return _seal(_HEADER.pack(ACK, src, dst))
+
+
+def data(src: int, dst: int, bits: np.ndarray, fitness: float, has_yours: bool) -> bytes:
+    """A string with its fitness (to 0.01 %)."""
+    packed = np.packbits(np.asarray(bits, dtype=np.uint8)).tobytes()
+    payload = struct.pack(">BBH", int(has_yours), len(bits), int(round(fitness * 100))) + packed
+    return _seal(_HEADER.pack(DATA, src, dst) + payload)
+
+
+def parse(raw: bytes) -> Frame | None:
+    """Decode a frame, or None if it is short, fails its CRC or is malformed."""
+    if len(raw) < _HEADER.size + 2:
+        return None
+    body, (crc,) = raw[:-2], struct.unpack(">H", raw[-2:])
+    if crc16(body) != crc:
+        return None
+    kind, src, dst = _HEADER.unpack_from(body)
+    if kind in (HELLO, ACK):
+        return Frame(kind, src, dst) if len(body) == _HEADER.size else None
+    if kind != DATA or len(body) < _HEADER.size + 4:
+        return None
+    flags, n_bits, centi = struct.unpack_from(">BBH", body, _HEADER.size)
+    packed = body[_HEADER.size + 4 :]
+    if len(packed) != (n_bits + 7) // 8 or centi > 10000:
+        return None
+    bits = np.unpackbits(np.frombuffer(packed, dtype=np.uint8))[:n_bits]
+    return Frame(DATA, src, dst, bits, centi / 100.0, bool(flags & 1))
