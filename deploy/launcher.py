@@ -1,0 +1,182 @@
+"""Launching a colony: the embedded router, one world process and one process per robot.
+
+Processes are started with ``subprocess`` (never fork after Zenoh is loaded) and stopped by
+their PIDs; their logs go to ``<out>/logs/``. The inproc transport runs the same colony loop
+in this process (or, with several jobs, in spawned worker processes, one run each).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from multiprocessing import get_context
+from pathlib import Path
+
+from pega_core.tasks import get_task
+from services.colony import run_colony
+from services.config import ColonyConfig, from_dict, to_toml
+from services.inproc import InprocTransport
+from services.records import RecordWriter, merge_runs, run_dir, write_json_atomic
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _child_env() -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+def spawn(module: str, args: list[str], log_path: Path) -> subprocess.Popen:
+    """Start ``python -m module args`` with its output in ``log_path``."""
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    log = open(log_path, "ab")
+    try:
+        return subprocess.Popen([sys.executable, "-m", module, *args], stdout=log, stderr=log,
+                                stdin=subprocess.DEVNULL, env=_child_env())
+    finally:
+        log.close()
+
+
+def stop_all(procs: list[subprocess.Popen], grace_s: float = 5.0) -> None:
+    """SIGTERM every process still running, then SIGKILL those left after ``grace_s``."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    deadline = time.monotonic() + grace_s
+    for p in procs:
+        try:
+            p.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_inproc_one(cfg_toml: str, run: int, out: str, view=None) -> dict:
+    """One run over the inproc transport, written to its run directory; returns its summary."""
+    import tomllib
+
+    cfg = from_dict(tomllib.loads(cfg_toml))
+    d = run_dir(Path(out), run)
+    writer = RecordWriter(d / "generations.jsonl")
+
+    def write(rec):
+        writer.write(rec)
+        if view is not None:
+            view.on_record(rec)
+
+    try:
+        result = run_colony(cfg, run, InprocTransport(cfg, run), write,
+                            on_state=view.on_state if view is not None else None)
+    finally:
+        writer.close()
+    summary = asdict(result) | {"transport_name": "inproc"}
+    write_json_atomic(d / "summary.json", summary)
+    return summary
+
+
+class ZenohColony:
+    """The processes of one colony on a Zenoh bus (router embedded here unless ``connect``)."""
+
+    def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view):
+        from services import bus, keys, wire
+
+        self.cfg, self.out, self.view = cfg, out, view
+        self.endpoint = connect or listen or bus.free_endpoint()
+        self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint)
+        colony, n_bits = cfg.run.colony, get_task(cfg.run.task).layout.n_bits
+
+        def on_status(sample):
+            try:
+                view.on_record(wire.decode_status(sample.payload.to_bytes(), n_bits))
+            except wire.BadMessage:
+                pass
+
+        def on_state(sample):
+            try:
+                view.on_state(wire.decode_state(sample.payload.to_bytes()))
+            except wire.BadMessage:
+                pass
+
+        self.subs = []
+        if view is not None:
+            self.subs = [self.session.declare_subscriber(keys.all_status(colony), on_status),
+                         self.session.declare_subscriber(keys.state(colony), on_state)]
+        self.procs: list[subprocess.Popen] = []
+
+    def start_run(self, run: int) -> None:
+        cfg_path = str(self.out / "config.toml")
+        common = ["--config", cfg_path, "--run", str(run), "--connect", self.endpoint]
+        logs = self.out / "logs"
+        self.world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run))],
+                           logs / f"world-{run:03d}.log")
+        self.robots = [spawn("services.robot_node", [*common, "--id", str(i)],
+                             logs / f"robot-{i:03d}-{run:03d}.log")
+                       for i in range(self.cfg.run.robots)]
+        self.procs = [self.world, *self.robots]
+
+    def wait_run(self) -> int:
+        """Wait for the world to finish, then for the robots to leave; the world's exit code."""
+        rc = self.world.wait()
+        deadline = time.monotonic() + 10.0
+        for p in self.robots:
+            try:
+                p.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        stop_all(self.robots, grace_s=2.0)
+        return rc
+
+    def close(self) -> None:
+        stop_all(self.procs)
+        for s in self.subs:
+            s.undeclare()
+        self.session.close()
+
+
+def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
+           jobs: int = 1, view=None) -> dict:
+    """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.toml").write_text(to_toml(cfg))
+    t0 = time.perf_counter()
+    runs = cfg.run.runs
+    failed = []
+    try:
+        if cfg.run.transport == "inproc" and jobs > 1:
+            text = to_toml(cfg)
+            with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+                futures = [pool.submit(run_inproc_one, text, r, str(out)) for r in range(runs)]
+                for f in as_completed(futures):
+                    s = f.result()
+                    if view is not None:
+                        view.add_completed(cfg.run.robots * cfg.run.generations)
+        elif cfg.run.transport == "inproc":
+            for r in range(runs):
+                if view is not None:
+                    view.set_run(r)
+                run_inproc_one(to_toml(cfg), r, str(out), view)
+        else:
+            colony = ZenohColony(cfg, out, listen, connect, view)
+            try:
+                for r in range(runs):
+                    if view is not None:
+                        view.set_run(r)
+                    colony.start_run(r)
+                    if colony.wait_run() != 0:
+                        failed.append(r)
+            finally:
+                colony.close()
+    finally:
+        summary = merge_runs(out, runs)
+        summary["wall_s"] = round(time.perf_counter() - t0, 3)
+        summary["transport"] = cfg.run.transport
+        summary["failed_runs"] = failed
+        write_json_atomic(out / "summary.json", summary)
+    return summary

@@ -1,0 +1,70 @@
+"""`pega monitor`: attach to a running colony and show a live per-robot table. Subscribes only."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from rich.console import Console
+
+
+def monitor(connect: str, colony: str, robots: int | None, seconds: float | None) -> int:
+    from services import bus, keys, wire
+
+    from .progress import ColonyView
+
+    console = Console()
+    holder: dict = {}
+    ready = threading.Event()
+    lock = threading.Lock()
+
+    def view_for(n: int) -> ColonyView:
+        with lock:
+            if "view" not in holder:
+                holder["view"] = ColonyView(n, 0, 1, title=f"colony {colony}")
+                ready.set()
+            return holder["view"]
+
+    def on_state(sample):
+        try:
+            snap = wire.decode_state(sample.payload.to_bytes())
+        except wire.BadMessage:
+            return
+        view_for(robots or len(snap["robots"])).on_state(snap)
+
+    def on_status(sample):
+        raw = sample.payload.to_bytes()
+        try:
+            import msgpack
+
+            n_bits = len(msgpack.unpackb(raw).get("bits", ""))
+            rec = wire.decode_status(raw, n_bits)
+        except Exception:
+            return
+        if robots or "view" in holder:
+            view_for(robots or 1).on_record(rec)
+
+    try:
+        with bus.open_client(connect) as session:
+            subs = [session.declare_subscriber(keys.state(colony), on_state),
+                    session.declare_subscriber(keys.all_status(colony), on_status)]
+            console.print(f"monitoring colony [bold]{colony}[/] at {connect} (Ctrl-C to stop)")
+            if robots:
+                view_for(robots)
+            t_end = time.monotonic() + seconds if seconds else float("inf")
+            while not ready.wait(0.2):
+                if time.monotonic() > t_end:
+                    console.print("no colony state seen")
+                    return 1
+            view = holder["view"]
+            with view.live(console):
+                while time.monotonic() < t_end:
+                    time.sleep(0.25)
+            for s in subs:
+                s.undeclare()
+    except KeyboardInterrupt:
+        return 0
+    except Exception as exc:
+        console.print(f"pega monitor: cannot attach to {connect}: {exc}")
+        return 1
+    return 0

@@ -1,0 +1,74 @@
+"""Live progress of a colony in the terminal (rich): a bar and a per-robot table."""
+
+from __future__ import annotations
+
+import threading
+
+from rich.console import Group
+from rich.live import Live
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from pega_core.interface import PHASE_NAMES, GenerationRecord
+
+
+class ColonyView:
+    """Aggregates status records and world state (from any thread) and renders them."""
+
+    def __init__(self, robots: int, generations: int, runs: int = 1, title: str = "colony"):
+        self.robots, self.generations, self.runs = robots, generations, runs
+        self.lock = threading.Lock()
+        self.last: dict[int, GenerationRecord] = {}
+        self.state: dict = {}
+        self.done_records = 0
+        self.progress = Progress(TextColumn(f"[bold]{title}[/] {{task.description}}"), BarColumn(),
+                                 MofNCompleteColumn(), TimeElapsedColumn())
+        self.task = self.progress.add_task("", total=robots * generations * runs)
+
+    def on_record(self, rec: GenerationRecord) -> None:
+        with self.lock:
+            self.last[rec.robot] = rec
+            self.done_records += 1
+        self.progress.update(self.task, completed=self.done_records)
+
+    def on_state(self, snap: dict) -> None:
+        with self.lock:
+            self.state = snap
+
+    def add_completed(self, n: int) -> None:
+        """Count ``n`` records finished elsewhere (parallel workers)."""
+        with self.lock:
+            self.done_records += n
+        self.progress.update(self.task, completed=self.done_records)
+
+    def set_run(self, run: int) -> None:
+        with self.lock:
+            self.last = {}
+        self.progress.update(self.task, description=f"run {run + 1}/{self.runs}")
+
+    def table(self) -> Table:
+        with self.lock:
+            last, state = dict(self.last), dict(self.state)
+        phases = {r[0]: r[4] for r in state.get("robots", [])}
+        dead = set(state.get("dead", []))
+        t = Table(title=f"tick {state.get('tick', 0)}  sim {state.get('t_sim', 0):.0f} s  "
+                        f"{state.get('tps', 0):.0f} ticks/s", expand=False)
+        for col in ("robot", "gen", "state", "fitness", "best", "last event", "partner"):
+            t.add_column(col, justify="right" if col in ("gen", "fitness", "best") else "left")
+        for rid in range(self.robots):
+            rec = last.get(rid)
+            st = "dead" if rid in dead else PHASE_NAMES.get(phases.get(rid, -1), "-")
+            if rec is None:
+                t.add_row(str(rid), "0", st, "-", "-", "-", "-")
+            else:
+                t.add_row(str(rid), str(rec.generation + 1), st, f"{rec.fitness:5.1f}",
+                          f"{rec.best_fitness:5.1f}", rec.event,
+                          "-" if rec.partner is None else str(rec.partner))
+        return t
+
+    def renderable(self):
+        return Group(self.progress, self.table()) if self.robots <= 32 else self.progress
+
+    def live(self, console=None) -> Live:
+        return Live(get_renderable=self.renderable, console=console, refresh_per_second=4,
+                    transient=False)

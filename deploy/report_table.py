@@ -1,0 +1,25 @@
+"""The final summary table printed after `pega run`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.table import Table
+
+
+def _f(x, fmt="{:.1f}") -> str:
+    return "-" if x is None else fmt.format(x)
+
+
+def print_summary(summary: dict, out: Path, console) -> None:
+    t = Table(title=f"{summary.get('transport', '')} colony — results in {out}")
+    for col in ("run", "end", "ticks", "sim min", "wall s", "ticks/s", "first-5 F", "last-5 F",
+                "final best", "deaths", "dropped"):
+        t.add_column(col, justify="right")
+    for s in summary.get("runs", []):
+        dropped = sum((s.get("transport") or {}).get("dropped", {}).values())
+        t.add_row(str(s["run"]), s["end"], str(s["ticks"]), f"{s['t_sim'] / 60:.1f}", f"{s['wall_s']:.1f}",
+                  f"{s['ticks_per_s']:.0f}", _f(s["first5_mean"]), _f(s["last5_mean"]),
+                  _f(s["final_best_mean"]), str(s["world"]["deaths"]), str(dropped))
+    console.print(t)
+    console.print(f"wall time {summary.get('wall_s', 0):.1f} s")

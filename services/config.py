@@ -1,0 +1,169 @@
+"""The colony's full configuration: [run], [world] and [brain] sections, TOML in and out.
+
+Every value is checked on load; a bad one raises ``ConfigError`` whose message names it.
+``run.tick_s``, ``run.task`` and ``run.generations`` are the single source of those values
+for the world and the brains.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+from pega_core.config import BrainConfig
+from pega_core.tasks import get_task
+from world.config import WorldConfig
+
+from .keys import check_colony
+
+TRANSPORTS = ("zenoh", "inproc")
+
+
+class ConfigError(ValueError):
+    """A configuration value that cannot be used; the message names it."""
+
+
+@dataclass(frozen=True, slots=True)
+class RunConfig:
+    """What to run: task, colony size, length, seeds, transport."""
+
+    task: str = "phototaxis"
+    robots: int = 2
+    generations: int = 30
+    seed: int = 1
+    runs: int = 1
+    transport: str = "zenoh"
+    colony: str = "default"
+    tick_s: float = 0.1
+    state_hz: float = 30.0
+    join_timeout_s: float = 60.0
+    max_ticks: int = 0
+
+    def validate(self) -> None:
+        if self.robots < 1:
+            raise ConfigError(f"run.robots must be >= 1, got {self.robots}")
+        if self.generations < 1:
+            raise ConfigError(f"run.generations must be >= 1, got {self.generations}")
+        if self.runs < 1:
+            raise ConfigError(f"run.runs must be >= 1, got {self.runs}")
+        if self.seed < 0:
+            raise ConfigError(f"run.seed must be >= 0, got {self.seed}")
+        if self.transport not in TRANSPORTS:
+            raise ConfigError(f"run.transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
+        if not self.tick_s > 0:
+            raise ConfigError(f"run.tick_s must be > 0, got {self.tick_s}")
+        if self.max_ticks < 0:
+            raise ConfigError(f"run.max_ticks must be >= 0, got {self.max_ticks}")
+        try:
+            get_task(self.task)
+            check_colony(self.colony)
+        except ValueError as exc:
+            raise ConfigError(f"run: {exc}") from None
+
+
+@dataclass(frozen=True, slots=True)
+class ColonyConfig:
+    """The resolved configuration of a colony run."""
+
+    run: RunConfig = field(default_factory=RunConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    brain: BrainConfig = field(default_factory=BrainConfig)
+
+    def resolved(self) -> "ColonyConfig":
+        """Copy the run's task, generations and tick into world and brain, then validate all."""
+        out = ColonyConfig(
+            self.run,
+            replace(self.world, tick_s=self.run.tick_s),
+            replace(self.brain, task=self.run.task, generations=self.run.generations,
+                    tick_s=self.run.tick_s),
+        )
+        out.run.validate()
+        try:
+            out.world.validate()
+            out.brain.validate()
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        return out
+
+    def with_run(self, **changes) -> "ColonyConfig":
+        """A copy with some [run] values changed (None values are ignored), resolved."""
+        changes = {k: v for k, v in changes.items() if v is not None}
+        return replace(self, run=replace(self.run, **changes)).resolved()
+
+    @property
+    def max_ticks(self) -> int:
+        """Tick limit: the configured one, or a generous bound from the generation length."""
+        if self.run.max_ticks:
+            return self.run.max_ticks
+        b = self.brain
+        per_gen = b.eval_s + b.seek_s + b.exchange_timeout_s * 2
+        return int(self.run.generations * per_gen / self.run.tick_s * 3) + 1000
+
+
+SECTIONS = {"run": RunConfig, "world": WorldConfig, "brain": BrainConfig}
+DERIVED = {"world": {"tick_s"}, "brain": {"task", "generations", "tick_s"}}
+
+
+def _coerce(section: str, f: dataclasses.Field, value):
+    want = type(f.default)
+    if want is float and type(value) is int:
+        return float(value)
+    if type(value) is not want:
+        raise ConfigError(f"{section}.{f.name} must be {want.__name__}, got {value!r}")
+    return value
+
+
+def from_dict(data: dict) -> ColonyConfig:
+    """Build and validate a config from parsed TOML; unknown sections or keys are errors."""
+    parts = {}
+    for section, value in data.items():
+        if section not in SECTIONS:
+            raise ConfigError(f"unknown config section [{section}]; known: {', '.join(SECTIONS)}")
+        if not isinstance(value, dict):
+            raise ConfigError(f"config section [{section}] must be a table")
+    for section, cls in SECTIONS.items():
+        given = dict(data.get(section, {}))
+        known = {f.name: f for f in fields(cls)}
+        kwargs = {}
+        for key, value in given.items():
+            if key not in known or key in DERIVED.get(section, ()):
+                hint = " (set it in [run])" if key in DERIVED.get(section, ()) else ""
+                raise ConfigError(f"unknown config key {section}.{key}{hint}")
+            kwargs[key] = _coerce(section, known[key], value)
+        parts[section] = cls(**kwargs)
+    return ColonyConfig(**parts).resolved()
+
+
+def load(path: str | Path) -> ColonyConfig:
+    """Read a TOML config file."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read config {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config {path} is not valid TOML: {exc}") from None
+    return from_dict(data)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(v)
+
+
+def to_toml(cfg: ColonyConfig) -> str:
+    """The full resolved configuration as TOML (derived keys omitted: they come from [run])."""
+    lines = ["# pega colony configuration (fully resolved)"]
+    for section in SECTIONS:
+        obj = getattr(cfg, section)
+        lines.append(f"\n[{section}]")
+        for f in fields(obj):
+            if f.name not in DERIVED.get(section, ()):
+                lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}")
+    return "\n".join(lines) + "\n"

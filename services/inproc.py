@@ -1,0 +1,34 @@
+"""The in-process transport: every brain is an object in the world's process."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+
+from pega_core.brain import Brain
+from pega_core.interface import Command, GenerationRecord, Sense
+from pega_core.seeds import robot_rng
+
+from .config import ColonyConfig
+
+
+class InprocTransport:
+    """Calls each robot's Brain directly; records get this process's pid."""
+
+    def __init__(self, cfg: ColonyConfig, run: int):
+        self.brains = {i: Brain(i, cfg.brain, robot_rng(cfg.run.seed, run, i))
+                       for i in range(cfg.run.robots)}
+        self.pid = os.getpid()
+
+    def exchange(self, tick: int, senses: dict[int, Sense]) -> dict[int, tuple[Command, GenerationRecord | None]]:
+        out = {}
+        for rid, sense in senses.items():
+            cmd, rec = self.brains[rid].step(sense)
+            out[rid] = (cmd, None if rec is None else replace(rec, pid=self.pid))
+        return out
+
+    def take_dead(self) -> list[int]:
+        return []
+
+    def counters(self) -> dict:
+        return {}

@@ -1,0 +1,76 @@
+"""Every Zenoh key expression of a colony, in one place. All live under ``pega/<colony>/``.
+
+Per robot K (only robot K publishes its act/status/liveliness; only the world publishes its sense):
+    pega/<c>/robot/<K>/sense     world -> robot K, one per tick (lockstep)
+    pega/<c>/robot/<K>/act       robot K -> world, one per tick, answering that tick's sense
+    pega/<c>/robot/<K>/status    robot K -> anyone, one per generation end
+    pega/<c>/alive/robot/<K>     robot K's liveliness token
+World:
+    pega/<c>/world/state         world -> anyone, throttled (~30 Hz wall time): poses, phases, rate
+    pega/<c>/world/end           world -> everyone, once: the run is over
+"""
+
+from __future__ import annotations
+
+import re
+
+ROOT = "pega"
+
+
+def _base(colony: str) -> str:
+    return f"{ROOT}/{colony}"
+
+
+def sense(colony: str, robot: int) -> str:
+    return f"{_base(colony)}/robot/{robot}/sense"
+
+
+def act(colony: str, robot: int) -> str:
+    return f"{_base(colony)}/robot/{robot}/act"
+
+
+def status(colony: str, robot: int) -> str:
+    return f"{_base(colony)}/robot/{robot}/status"
+
+
+def alive(colony: str, robot: int) -> str:
+    return f"{_base(colony)}/alive/robot/{robot}"
+
+
+def all_acts(colony: str) -> str:
+    return f"{_base(colony)}/robot/*/act"
+
+
+def all_status(colony: str) -> str:
+    return f"{_base(colony)}/robot/*/status"
+
+
+def all_alive(colony: str) -> str:
+    return f"{_base(colony)}/alive/robot/*"
+
+
+def state(colony: str) -> str:
+    return f"{_base(colony)}/world/state"
+
+
+def end(colony: str) -> str:
+    return f"{_base(colony)}/world/end"
+
+
+_ROBOT_KEY = re.compile(r"^pega/[^/]+/(?:alive/)?robot/(\d+)(?:/[a-z]+)?$")
+
+
+def robot_of(key: str) -> int | None:
+    """Robot id named in a per-robot key, or None if the key names none."""
+    m = _ROBOT_KEY.match(key)
+    return int(m.group(1)) if m else None
+
+
+_COLONY = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+
+
+def check_colony(name: str) -> str:
+    """Return ``name`` if it is a valid colony name (no key-expression metacharacters)."""
+    if not _COLONY.match(name):
+        raise ValueError(f"colony name {name!r} must be 1-64 of letters, digits, '_', '.', '-'")
+    return name

@@ -1,0 +1,112 @@
+"""A robot process: its PEGA brain behind Zenoh.
+
+Subscribes to its own sense key; for each valid sense calls ``Brain.step`` and publishes the
+command on its act key (with the generation record, if one ended) and the record on its status
+key. Declares its liveliness token once ready. Exits when the world publishes ``end``, or on
+SIGTERM / SIGINT. Bad sense messages are dropped and counted, never fatal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import sys
+import threading
+from dataclasses import replace
+
+from pega_core.brain import Brain
+from pega_core.seeds import robot_rng
+
+from . import bus, keys, wire
+from .config import ConfigError, load
+from .zenoh_transport import DropCounter
+
+log = logging.getLogger("pega.robot")
+
+
+class RobotNode:
+    """The sense -> brain -> act adapter of one robot (Zenoh callbacks call ``on_sense``)."""
+
+    def __init__(self, session, colony: str, robot: int, run: int, brain: Brain):
+        self.robot, self.run, self.brain = robot, run, brain
+        self.pid = os.getpid()
+        self.drops = DropCounter(log)
+        self.last_tick = -1
+        self.lock = threading.Lock()
+        self.done = threading.Event()
+        self.act_pub = session.declare_publisher(keys.act(colony, robot), congestion_control=bus.BLOCK)
+        self.status_pub = session.declare_publisher(keys.status(colony, robot), congestion_control=bus.BLOCK)
+        self.subs = [
+            session.declare_subscriber(keys.sense(colony, robot), self.on_sense),
+            session.declare_subscriber(keys.end(colony), self.on_end),
+        ]
+        self.token = session.liveliness().declare_token(keys.alive(colony, robot))
+
+    def on_sense(self, sample) -> None:
+        try:
+            try:
+                sense = wire.decode_sense(sample.payload.to_bytes())
+            except wire.BadMessage as exc:
+                self.drops.drop(exc.kind, str(exc))
+                return
+            with self.lock:
+                if sense.tick <= self.last_tick:
+                    self.drops.drop("stale_tick", f"tick {sense.tick} after {self.last_tick}")
+                    return
+                self.last_tick = sense.tick
+                cmd, rec = self.brain.step(sense)
+                if rec is not None:
+                    rec = replace(rec, pid=self.pid, run=self.run)
+                self.act_pub.put(wire.encode_act(self.robot, sense.tick, cmd, rec))
+                if rec is not None:
+                    self.status_pub.put(wire.encode_status(rec))
+        except Exception as exc:
+            self.drops.drop("internal", repr(exc))
+
+    def on_end(self, sample) -> None:
+        try:
+            wire.decode_end(sample.payload.to_bytes())
+        except wire.BadMessage as exc:
+            self.drops.drop(exc.kind, "on end key")
+            return
+        self.done.set()
+
+    def close(self) -> None:
+        self.token.undeclare()
+        for s in self.subs:
+            s.undeclare()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="pega robot", description="Run one robot process of a colony.")
+    p.add_argument("--config", required=True, help="colony config TOML (as written by pega run)")
+    p.add_argument("--id", type=int, required=True, help="robot id, 0..robots-1")
+    p.add_argument("--run", type=int, default=0, help="run index (selects the seed stream)")
+    p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--colony", help="colony name (default: the config's)")
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format=f"robot {args.id}: %(message)s")
+    try:
+        cfg = load(args.config)
+        bus.check_endpoint(args.connect)
+        colony = keys.check_colony(args.colony or cfg.run.colony)
+    except (ConfigError, ValueError) as exc:
+        print(f"pega robot: {exc}", file=sys.stderr)
+        return 2
+    if not 0 <= args.id < cfg.run.robots:
+        print(f"pega robot: --id must be in 0..{cfg.run.robots - 1}, got {args.id}", file=sys.stderr)
+        return 2
+    brain = Brain(args.id, cfg.brain, robot_rng(cfg.run.seed, args.run, args.id))
+    with bus.open_client(args.connect) as session:
+        node = RobotNode(session, colony, args.id, args.run, brain)
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: node.done.set())
+        node.done.wait()
+        node.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""The world process: runs the colony loop with the Zenoh transport and writes the run's records.
+
+Waits until every robot's liveliness token is seen, runs the colony to its end, writes
+``<run dir>/generations.jsonl`` and ``summary.json``, publishes ``world/end`` and exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from dataclasses import asdict
+from pathlib import Path
+
+from pega_core.tasks import get_task
+
+from . import bus, keys, wire
+from .colony import run_colony
+from .config import ConfigError, load
+from .records import RecordWriter, write_json_atomic
+from .zenoh_transport import ZenohTransport
+
+log = logging.getLogger("pega.world")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="pega world", description="Run the world process of a colony.")
+    p.add_argument("--config", required=True)
+    p.add_argument("--run", type=int, default=0)
+    p.add_argument("--connect", required=True)
+    p.add_argument("--out", required=True, help="run directory for generations.jsonl and summary.json")
+    p.add_argument("--colony")
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="world: %(message)s")
+    try:
+        cfg = load(args.config)
+        bus.check_endpoint(args.connect)
+        colony = keys.check_colony(args.colony or cfg.run.colony)
+    except (ConfigError, ValueError) as exc:
+        print(f"pega world: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    out = Path(args.out)
+    with bus.open_client(args.connect) as session:
+        transport = ZenohTransport(session, colony, cfg.run.robots, get_task(cfg.run.task).layout.n_bits)
+        state_pub = session.declare_publisher(keys.state(colony), congestion_control=bus.DROP)
+        end_pub = session.declare_publisher(keys.end(colony), congestion_control=bus.BLOCK)
+        joined = transport.wait_joined(cfg.run.join_timeout_s)
+        if joined != transport.expected:
+            log.warning("robots %s never joined; running without them",
+                        sorted(transport.expected - joined))
+            transport.give_up_on(transport.expected - joined)
+        writer = RecordWriter(out / "generations.jsonl")
+        try:
+            result = run_colony(cfg, args.run, transport, writer.write,
+                                on_state=lambda snap: state_pub.put(wire.encode_state(snap)),
+                                should_stop=stop.is_set)
+        finally:
+            writer.close()
+        summary = asdict(result) | {"transport_name": "zenoh",
+                                    "never_joined": sorted(transport.expected - joined)}
+        write_json_atomic(out / "summary.json", summary)
+        end_pub.put(wire.encode_end(args.run, result.end))
+        transport.close()
+        state_pub.undeclare()
+        end_pub.undeclare()
+    return 0 if result.end in ("done", "stopped") else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
