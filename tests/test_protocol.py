@@ -104,6 +104,14 @@ def test_data_fitness_preserved_to_a_hundredth(fitness):
     assert 0.0 <= f.fitness <= 100.0
 
 
+def test_only_flag_bit_0_means_has_yours():
+    for flags, expected in [(0x00, False), (0x01, True), (0x02, False), (0xFE, False), (0xFF, True)]:
+        body = struct.pack(">BHHBBH", DATA, 1, 2, flags, 3, 5000) + bytes([0b10100000])
+        f = parse(sealed(body))
+        assert f is not None
+        assert f.has_yours is expected, f"flags {flags:#04x}"
+
+
 def test_data_wire_layout():
     bits = np.array([1, 0, 1, 1, 0, 0, 1, 1, 1], dtype=np.uint8)
     raw = data(0x0102, 0x0304, bits, 12.34, True)
@@ -150,6 +158,12 @@ def test_truncated_frames_are_rejected(raw):
 def test_empty_and_tiny_inputs_are_rejected():
     for raw in (b"", b"\x01", b"\x01\x00\x05\xff\xff", b"\x00" * 6):
         assert parse(raw) is None
+
+
+@pytest.mark.parametrize("body", [b"", b"\x01", b"\x01\x00\x05", b"\x03\x00\x01\x00"])
+def test_too_short_frames_with_a_valid_crc_are_rejected(body):
+    """Shorter than a header: None, even though the trailing CRC matches (and no exception)."""
+    assert parse(sealed(body)) is None
 
 
 # --------------------------------------------------------------------------- malformed, CRC valid

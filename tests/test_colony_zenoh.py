@@ -1,0 +1,141 @@
+"""The colony over Zenoh: one process per robot, identical records to inproc, deaths, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import threading
+
+import msgpack
+import pytest
+
+from deploy.launcher import ZenohColony, launch
+from services import bus, keys, wire
+from services.records import read_records
+from services.config import to_toml
+
+from .conftest import fast_config, records
+
+
+def test_zenoh_records_equal_inproc_records_with_three_robots(tmp_path):
+    cfg = fast_config(robots=3, generations=3, seed=7, colony="repro")
+    launch(cfg.with_run(transport="inproc"), tmp_path / "inproc")
+    summary = launch(cfg.with_run(transport="zenoh"), tmp_path / "zenoh")
+    a = records(tmp_path / "inproc" / "generations.jsonl")
+    b = records(tmp_path / "zenoh" / "generations.jsonl")
+    assert len(a) == 9
+    assert a == b
+    pids = {r["pid"] for r in read_records(tmp_path / "zenoh" / "generations.jsonl")}
+    assert len(pids) == 3 and os.getpid() not in pids, "each robot must be its own process"
+    assert summary["runs"][0]["transport"]["dropped"] == {}
+
+
+class StatusTap:
+    """Subscribes to a colony's status records; lets a test wait for a given record."""
+
+    def __init__(self, session, colony, n_bits):
+        self.cond = threading.Condition()
+        self.seen: list[dict] = []
+        self.n_bits = n_bits
+        self.sub = session.declare_subscriber(keys.all_status(colony), self._on)
+
+    def _on(self, sample):
+        rec = wire.decode_status(sample.payload.to_bytes(), self.n_bits)
+        with self.cond:
+            self.seen.append(wire.record_to_dict(rec))
+            self.cond.notify_all()
+
+    def wait_for(self, pred, timeout=60.0) -> bool:
+        with self.cond:
+            return self.cond.wait_for(lambda: any(pred(r) for r in self.seen), timeout)
+
+
+def test_killed_robot_is_dropped_and_colony_finishes_without_losing_records(tmp_path, reaper):
+    cfg = fast_config(robots=3, generations=4, seed=3, colony="killtest")
+    tmp_path.mkdir(exist_ok=True)
+    (tmp_path / "config.toml").write_text(to_toml(cfg))
+    colony = ZenohColony(cfg, tmp_path, None, None, view=None)
+    try:
+        tap = StatusTap(colony.session, "killtest", 8)
+        colony.start_run(0)
+        reaper.extend(p.pid for p in colony.procs)
+        assert tap.wait_for(lambda r: r["robot"] == 2 and r["generation"] == 0)
+        victim = colony.robots[2]
+        os.kill(victim.pid, signal.SIGKILL)
+        victim.wait()
+        with tap.cond:
+            published_before_kill = [r for r in tap.seen if r["robot"] == 2]
+        assert colony.wait_run() == 0
+    finally:
+        colony.close()
+    recs = read_records(tmp_path / "runs" / "000" / "generations.jsonl")
+    summary = json.loads((tmp_path / "runs" / "000" / "summary.json").read_text())
+    assert summary["end"] == "done"
+    assert summary["world"]["deaths"] == 1
+    for rid in (0, 1):
+        assert [r["generation"] for r in recs if r["robot"] == rid] == [0, 1, 2, 3]
+    dead = [r for r in recs if r["robot"] == 2]
+    assert len(dead) < 4
+    for rec in published_before_kill:
+        assert rec in dead, "a record robot 2 published before dying is missing from the file"
+
+
+def _garbage(n_bits: int) -> list[tuple[str, bytes]]:
+    good_status = {"run": 0, "robot": 1, "pid": 1, "generation": 0, "t_sim": 1.0, "fitness": 50.0,
+                   "best_fitness": 50.0, "bits": "0" * n_bits, "best_bits": "0" * n_bits,
+                   "partner": None, "event": "none", "seek_s": None}
+
+    def act(**over):
+        base = {"r": 1, "t": -1, "a": 0, "b": False, "x": None, "p": 0, "s": None}
+        return msgpack.packb({**base, **over})
+
+    c = "badinput"
+    return [
+        (keys.act(c, 1), b"\xc1\xc1 not msgpack"),
+        (keys.act(c, 1), msgpack.packb([1, 2, 3])),
+        (keys.act(c, 1), act(a="forward")),
+        (keys.act(c, 1), act(t=10**9)),
+        (keys.act(c, 1), act(t=-1)),
+        (keys.act(c, 1), act(r=0)),
+        (keys.act(c, 99), act(r=99)),
+        (keys.act(c, 1), act(t=-1, s={**good_status, "bits": "0" * (n_bits + 3)})),
+        (keys.act(c, 1), act(t=-1, s={**good_status, "fitness": math.nan})),
+        (keys.act(c, 1), act(t=-1, s={**good_status, "fitness": 140.0})),
+        (keys.sense(c, 0), b"garbage"),
+        (keys.sense(c, 0), msgpack.packb({"t": 5, "ir": [True], "li": 0})),
+        (keys.sense(c, 0), msgpack.packb({"t": 5, "ir": [1, 0], "li": 9, "bu": False, "be": [False, False],
+                                          "rx": [], "tb": False})),
+        (keys.status(c, 1), b"\x00\x01"),
+        (keys.end(c), b"not an end"),
+        (keys.alive(c, 42), b""),
+    ]
+
+
+def test_bad_messages_are_dropped_counted_and_change_nothing(tmp_path, reaper):
+    cfg = fast_config(robots=2, generations=3, seed=9, colony="badinput")
+    launch(cfg.with_run(transport="inproc"), tmp_path / "clean")
+    out = tmp_path / "dirty"
+    out.mkdir()
+    (out / "config.toml").write_text(to_toml(cfg))
+    colony = ZenohColony(cfg, out, None, None, view=None)
+    try:
+        tap = StatusTap(colony.session, "badinput", 8)
+        colony.start_run(0)
+        reaper.extend(p.pid for p in colony.procs)
+        assert tap.wait_for(lambda r: r["generation"] == 0)
+        for key, payload in _garbage(8) * 5:
+            colony.session.put(key, payload)
+        assert colony.wait_run() == 0
+        assert all(p.poll() is not None and p.returncode == 0 for p in colony.procs)
+    finally:
+        colony.close()
+    assert records(out / "runs" / "000" / "generations.jsonl") == records(tmp_path / "clean" / "generations.jsonl")
+    dropped = json.loads((out / "runs" / "000" / "summary.json").read_text())["transport"]["dropped"]
+    for kind in ("not_msgpack", "not_a_map", "bad_field", "wrong_tick", "wrong_robot", "unknown_robot",
+                 "bad_bits", "bad_fitness"):
+        assert dropped.get(kind, 0) >= 1, f"no {kind} counted: {dropped}"
+    robot0_log = (out / "logs" / "robot-000-000.log").read_text()
+    assert "dropped a message" in robot0_log
+    assert robot0_log.count("not_msgpack") == 1, "each kind is logged once, then only counted"
