@@ -1,0 +1,75 @@
+"""The `pega` command line: bad values give one-line errors and exit code 2; a run works end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from services.records import read_records
+
+
+def pega(*args, cwd=None, timeout=120):
+    return subprocess.run([sys.executable, "-m", "deploy.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=timeout)
+
+
+@pytest.mark.parametrize("args, names", [
+    (["run", "--robots", "0"], "--robots"),
+    (["run", "--robots", "two"], "--robots"),
+    (["run", "--generations", "-3"], "--generations"),
+    (["run", "--transport", "carrier-pigeon"], "--transport"),
+    (["run", "--listen", "0.0.0.0"], "--listen"),
+    (["run", "--colony", "a/b*"], "--colony"),
+    (["run", "--task", "juggling"], "juggling"),
+    (["run", "--config", "/nonexistent/x.toml"], "/nonexistent/x.toml"),
+    (["run", "--jobs", "2", "--transport", "zenoh"], "--jobs"),
+    (["frobnicate"], "frobnicate"),
+])
+def test_bad_arguments_exit_2_with_one_line_naming_them(args, names, tmp_path):
+    res = pega(*args, "--out", str(tmp_path / "o")) if args[0] == "run" else pega(*args)
+    assert res.returncode == 2, res.stderr
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, res.stderr
+    assert names in lines[0]
+    assert "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("toml, names", [
+    ("[run]\nrobots = 0\n", "run.robots"),
+    ("[world]\nspeed = 'fast'\n", "world.speed"),
+    ("[world]\nwarp = 9\n", "world.warp"),
+    ("[brain]\nr = 2.0\n", "brain.r"),
+    ("[nonsense]\nx = 1\n", "nonsense"),
+    ("[run\n", "not valid TOML"),
+])
+def test_bad_config_values_exit_2_naming_the_key(toml, names, tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(toml)
+    res = pega("run", "--config", str(path), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2
+    assert names in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_run_writes_the_three_files_and_refuses_to_overwrite(tmp_path):
+    cfg = tmp_path / "fast.toml"
+    cfg.write_text("[brain]\neval_s = 5.0\nseek_s = 10.0\n")
+    out = tmp_path / "run"
+    res = pega("run", "--config", str(cfg), "--robots", "2", "--generations", "2", "--seed", "4",
+               "--out", str(out), "--colony", "clitest")
+    assert res.returncode == 0, res.stderr
+    assert len(read_records(out / "generations.jsonl")) == 4
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["transport"] == "zenoh" and summary["runs"][0]["ticks_per_s"] > 0
+    assert "eval_s = 5.0" in (out / "config.toml").read_text()
+    again = pega("run", "--config", str(cfg), "--out", str(out))
+    assert again.returncode == 2 and "--force" in again.stderr
+
+
+def test_help_mentions_every_run_option():
+    res = pega("run", "--help")
+    for opt in ("--task", "--robots", "--generations", "--seed", "--out", "--transport", "--runs",
+                "--colony", "--listen", "--connect"):
+        assert opt in res.stdout

@@ -1,0 +1,88 @@
+"""Message schemas and configuration files: round trips and validation."""
+
+from __future__ import annotations
+
+import math
+
+import msgpack
+import pytest
+
+from pega_core.interface import Command, GenerationRecord, Sense
+from services import keys, wire
+from services.config import ColonyConfig, ConfigError, from_dict, to_toml
+
+REC = GenerationRecord(robot=1, generation=4, t_sim=120.5, fitness=42.25, best_fitness=60.0,
+                       bits="01100011", best_bits="01100111", partner=0, event="crossover",
+                       seek_s=3.2, pid=123, run=2)
+
+
+def test_sense_round_trip():
+    s = Sense(17, True, False, 3, True, False, True, (b"\x01\x02", b"\xff"), True)
+    assert wire.decode_sense(wire.encode_sense(s)) == s
+
+
+def test_act_round_trip_with_and_without_record():
+    cmd = Command(2, True, b"\x01\x02\x03", 1)
+    assert wire.decode_act(wire.encode_act(1, 9, cmd, None), 8) == (1, 9, cmd, None)
+    assert wire.decode_act(wire.encode_act(1, 9, cmd, REC), 8) == (1, 9, cmd, REC)
+
+
+def test_status_round_trip_and_field_order():
+    raw = wire.encode_status(REC)
+    assert wire.decode_status(raw, 8) == REC
+    assert list(msgpack.unpackb(raw)) == list(wire.RECORD_FIELDS)
+
+
+@pytest.mark.parametrize("change, kind", [
+    ({"bits": "0110"}, "bad_bits"),
+    ({"bits": "0110001x"}, "bad_bits"),
+    ({"fitness": math.nan}, "bad_fitness"),
+    ({"fitness": math.inf}, "bad_fitness"),
+    ({"fitness": -0.1}, "bad_fitness"),
+    ({"best_fitness": 100.5}, "bad_fitness"),
+    ({"event": "teleport"}, "bad_status"),
+    ({"generation": "4"}, "bad_status"),
+])
+def test_bad_status_is_rejected_by_kind(change, kind):
+    d = {**wire.record_to_dict(REC), **change}
+    with pytest.raises(wire.BadMessage) as err:
+        wire.decode_status(msgpack.packb(d), 8)
+    assert err.value.kind == kind
+
+
+@pytest.mark.parametrize("raw, kind", [
+    (b"\xc1", "not_msgpack"),
+    (msgpack.packb(5), "not_a_map"),
+    (msgpack.packb({"t": 1}), "bad_field"),
+    (msgpack.packb({"t": True, "ir": [True, True], "li": 0, "bu": False, "be": [False, False],
+                    "rx": [], "tb": False}), "bad_field"),
+])
+def test_bad_sense_is_rejected_by_kind(raw, kind):
+    with pytest.raises(wire.BadMessage) as err:
+        wire.decode_sense(raw)
+    assert err.value.kind == kind
+
+
+def test_act_naming_another_robot_in_its_status_is_rejected():
+    raw = wire.encode_act(0, 3, Command(0), REC)  # REC is robot 1's record
+    with pytest.raises(wire.BadMessage) as err:
+        wire.decode_act(raw, 8)
+    assert err.value.kind == "wrong_robot"
+
+
+def test_keys_are_per_robot_and_parse_back():
+    assert keys.sense("c", 3) == "pega/c/robot/3/sense"
+    assert keys.robot_of(keys.act("c", 12)) == 12
+    assert keys.robot_of(keys.alive("c", 7)) == 7
+    assert keys.robot_of(keys.state("c")) is None
+    with pytest.raises(ValueError):
+        keys.check_colony("a/*")
+
+
+def test_config_toml_round_trip_and_overrides():
+    cfg = ColonyConfig().with_run(robots=5, seed=9)
+    again = from_dict(__import__("tomllib").loads(to_toml(cfg)))
+    assert again == cfg
+    assert cfg.world.tick_s == cfg.run.tick_s and cfg.brain.generations == cfg.run.generations
+    with pytest.raises(ConfigError, match="brain.task"):
+        from_dict({"brain": {"task": "avoidance"}})
