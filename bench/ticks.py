@@ -1,0 +1,451 @@
+"""Ticks per second of the colony loop on each transport, against a bare Zenoh lockstep echo.
+
+    .venv/bin/python bench/ticks.py [--quick] [--json FILE]
+
+Measures, in one run:
+  1. zenoh colony  — the full colony: an embedded router in this process (services.bus.open_router
+     on a free loopback endpoint), a world process and N robot processes, all started by
+     deploy.launcher (launch -> ZenohColony -> spawn); ticks/s is the run's own figure from
+     summary.json (the colony loop only, after every robot joined). N = 2, 8.
+  2. inproc colony — services.colony.run_colony with services.inproc.InprocTransport, in this
+     process (again through deploy.launcher.launch). N = 2, 8, 64.
+  3. zenoh echo    — a bare lockstep echo with the colony's message sizes and keys: a world loop
+     in this process puts one encoded Sense per robot on keys.sense (congestion control BLOCK),
+     waits (threading.Condition) for all N replies on keys.act, and N bench/echo_robot.py
+     processes answer each sense at once with a fixed pre-encoded act. No world, no brains. N = 2, 8.
+
+Colony figures include the physics (pymunk world) and the brains; the echo is transport only.
+CPU columns are CPU time per tick over the measured window, read from /proc (Linux) and
+getrusage: "world+router" is the world process plus this process (the embedded router; for the
+echo also its world loop; for inproc everything), "robots" is the sum over robot processes.
+Every process started is stopped by PID (SIGTERM, then SIGKILL), also on errors and Ctrl-C.
+Loopback only, multicast scouting off (services.bus.config).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import platform
+import resource
+import signal
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import zenoh
+from rich.console import Console
+from rich.table import Table
+
+from deploy.launcher import launch, spawn, stop_all
+from pega_core.interface import Action, Command, Phase, Quadrant, Sense
+from services import bus, keys, wire
+from services.config import ColonyConfig
+
+# Generations per colony run (seed 1, phototaxis), chosen so that each run lasts ~10-20 s on the
+# 2-core development machine; --quick divides the run length by ~4-6. With a fixed seed the tick
+# count of a run is deterministic (and the same on both transports).
+GENERATIONS = {
+    ("zenoh", 2): 40, ("zenoh", 8): 10,
+    ("inproc", 2): 150, ("inproc", 8): 20, ("inproc", 64): 2,
+}
+GENERATIONS_QUICK = {
+    ("zenoh", 2): 8, ("zenoh", 8): 2,
+    ("inproc", 2): 30, ("inproc", 8): 4, ("inproc", 64): 1,
+}
+ZENOH_N = (2, 8)
+INPROC_N = (2, 8, 64)
+ECHO_N = (2, 8)
+TARGET_RATIO = 0.5
+ECHO = "zenoh echo"
+ECHO_ROUTER = "zenoh echo, world on router"
+CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+@dataclass
+class Result:
+    kind: str  # "zenoh colony" | "inproc colony" | ECHO | ECHO_ROUTER
+    transport: str
+    robots: int
+    ticks: int = 0
+    wall_s: float = 0.0
+    ticks_per_s: float = 0.0
+    generations: int | None = None
+    world_router_ms_per_tick: float | None = None
+    robots_ms_per_tick: float | None = None
+    end: str = ""
+    error: str | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def robot_ticks_per_s(self) -> float:
+        return self.ticks_per_s * self.robots
+
+
+# -- CPU accounting ------------------------------------------------------------------------------
+def self_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def proc_cpu_s(pid: int) -> float | None:
+    """utime + stime of a live process from /proc, or None if it is gone (or no /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / CLK_TCK
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def children() -> dict[int, str]:
+    """Direct children of this process: pid -> role ('world', 'robot' or 'other')."""
+    me, out = os.getpid(), {}
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return out
+    for e in entries:
+        if not e.isdigit():
+            continue
+        try:
+            with open(f"/proc/{e}/stat", "rb") as f:
+                ppid = int(f.read().rsplit(b")", 1)[1].split()[1])
+            if ppid != me:
+                continue
+            with open(f"/proc/{e}/cmdline", "rb") as f:
+                cmd = f.read()
+        except (OSError, IndexError, ValueError):
+            continue
+        role = "world" if b"world_node" in cmd else "robot" if b"robot" in cmd else "other"
+        out[int(e)] = role
+    return out
+
+
+class CpuSample:
+    """CPU seconds of this process and of each child process at one moment, with the tick then."""
+
+    def __init__(self, tick: int, pids: dict[int, str]):
+        self.tick, self.t = tick, time.perf_counter()
+        self.self_s = self_cpu_s()
+        self.procs = {pid: (role, proc_cpu_s(pid)) for pid, role in pids.items()}
+
+
+def cpu_per_tick(a: CpuSample, b: CpuSample) -> tuple[float | None, float | None]:
+    """(world+router, robots) CPU milliseconds per tick between two samples."""
+    ticks = b.tick - a.tick
+    if ticks <= 0:
+        return None, None
+    world = b.self_s - a.self_s
+    robots = 0.0
+    for pid, (role, cpu_b) in b.procs.items():
+        cpu_a = a.procs.get(pid, (role, None))[1]
+        if cpu_a is None or cpu_b is None:
+            return None, None
+        if role == "robot":
+            robots += cpu_b - cpu_a
+        else:
+            world += cpu_b - cpu_a
+    return 1000 * world / ticks, 1000 * robots / ticks
+
+
+class CpuView:
+    """A launcher 'view' that samples CPU on the colony's state snapshots (~30 Hz, throttled)."""
+
+    def __init__(self, every_s: float = 0.25):
+        self.every_s = every_s
+        self.first: CpuSample | None = None
+        self.last: CpuSample | None = None
+        self.pids: dict[int, str] = {}
+        self.lock = threading.Lock()
+
+    def set_run(self, run: int) -> None:
+        pass
+
+    def on_record(self, rec) -> None:
+        pass
+
+    def on_state(self, snap: dict) -> None:
+        try:
+            tick = int(snap.get("tick", 0))
+            with self.lock:
+                if tick <= 0 or (self.last and time.perf_counter() - self.last.t < self.every_s):
+                    return
+                if not self.pids:
+                    self.pids = children()
+                s = CpuSample(tick, self.pids)
+                if self.first is None:
+                    self.first = s
+                else:
+                    self.last = s
+        except Exception:  # a callback on a Zenoh thread must never raise
+            pass
+
+    def per_tick(self) -> tuple[float | None, float | None]:
+        with self.lock:
+            if self.first is None or self.last is None:
+                return None, None
+            return cpu_per_tick(self.first, self.last)
+
+
+# -- colony runs ---------------------------------------------------------------------------------
+def colony_run(transport: str, n: int, generations: int) -> Result:
+    res = Result(f"{transport} colony", transport, n, generations=generations)
+    cfg = ColonyConfig().with_run(task="phototaxis", robots=n, generations=generations, seed=1,
+                                  transport=transport, colony=f"bench-{os.getpid()}-{transport}-{n}")
+    view = CpuView()
+    with tempfile.TemporaryDirectory(prefix="pega-bench-") as d:
+        listen = bus.free_endpoint() if transport == "zenoh" else None
+        cpu0 = self_cpu_s()
+        try:
+            summary = launch(cfg, Path(d), listen=listen,
+                             view=view if transport == "zenoh" else None)
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:
+            res.error = f"{type(exc).__name__}: {exc}"
+            return res
+        cpu = self_cpu_s() - cpu0
+        runs = summary.get("runs") or []
+        if not runs:
+            logs = sorted((Path(d) / "logs").glob("world-*.log"))
+            tail = logs[0].read_text(errors="replace")[-300:] if logs else ""
+            res.error = f"no run summary (world failed?) {tail}".strip()
+            return res
+        r = runs[0]
+        res.ticks, res.wall_s, res.ticks_per_s = r["ticks"], r["wall_s"], r["ticks_per_s"]
+        res.end = r["end"]
+        res.extra = {"records": r["records"], "transport_counters": r.get("transport", {}),
+                     "launch_wall_s": summary.get("wall_s"), "failed_runs": summary.get("failed_runs")}
+        if r["end"] != "done" or summary.get("failed_runs"):
+            res.error = f"run ended {r['end']!r}, failed runs {summary.get('failed_runs')}"
+    if transport == "inproc":
+        res.world_router_ms_per_tick = 1000 * cpu / res.ticks if res.ticks else None
+        res.robots_ms_per_tick = None  # brains run inside the world's process
+    else:
+        res.world_router_ms_per_tick, res.robots_ms_per_tick = view.per_tick()
+    return res
+
+
+# -- bare Zenoh lockstep echo --------------------------------------------------------------------
+def realistic_sense(tick: int) -> Sense:
+    """A typical mid-run sense: a light quadrant, one IR side triggered, no frame received."""
+    return Sense(tick=tick, ir_left=True, ir_right=False, light=int(Quadrant.RIGHT), bumper=False,
+                 beacon_left=False, beacon_right=True, rx=(), tx_busy=False)
+
+
+def message_sizes() -> tuple[int, int]:
+    sense = wire.encode_sense(realistic_sense(12345))
+    act = wire.encode_act(0, 12345, Command(Action.FORWARD, False, None, Phase.EVALUATE), None)
+    return len(sense), len(act)
+
+
+def echo_run(n: int, seconds: float, warmup_s: float, on_router: bool = False,
+             join_timeout_s: float = 30.0) -> Result:
+    """The lockstep echo; the world loop publishes through a client session of the router (the
+    colony's hops: world -> router -> robot), or with ``on_router`` from the router session itself."""
+    res = Result(ECHO_ROUTER if on_router else ECHO, "zenoh", n)
+    colony = f"bench-{os.getpid()}-echo-{n}"
+    endpoint = bus.free_endpoint()
+    procs = []
+    ids = list(range(n))
+    cond = threading.Condition()
+    waiting: set[int] = set()
+    joined: set[int] = set()
+    strays = [0]
+
+    def on_act(sample) -> None:
+        rid = keys.robot_of(str(sample.key_expr))
+        with cond:
+            if rid not in waiting:
+                strays[0] += 1
+                return
+            waiting.discard(rid)
+            if not waiting:
+                cond.notify_all()
+
+    def on_alive(sample) -> None:
+        rid = keys.robot_of(str(sample.key_expr))
+        with cond:
+            if sample.kind == zenoh.SampleKind.PUT:
+                joined.add(rid)
+            else:
+                joined.discard(rid)
+            cond.notify_all()
+
+    with tempfile.TemporaryDirectory(prefix="pega-bench-echo-") as d, \
+            bus.open_router(endpoint) as router, \
+            (contextlib.nullcontext(router) if on_router else bus.open_client(endpoint)) as world:
+        pubs = {i: world.declare_publisher(keys.sense(colony, i), congestion_control=bus.BLOCK) for i in ids}
+        subs = [world.declare_subscriber(keys.all_acts(colony), on_act),
+                world.liveliness().declare_subscriber(keys.all_alive(colony), on_alive, history=True)]
+        senses = {i: wire.encode_sense(realistic_sense(12345)) for i in ids}
+        try:
+            procs = [spawn("bench.echo_robot", ["--connect", endpoint, "--colony", colony, "--id", str(i)],
+                           Path(d) / f"echo-{i:03d}.log") for i in ids]
+            deadline = time.monotonic() + join_timeout_s
+            with cond:
+                while joined != set(ids):
+                    left = deadline - time.monotonic()
+                    dead = [p.pid for p in procs if p.poll() is not None]
+                    if left <= 0 or dead:
+                        logs = " | ".join(p.read_text(errors="replace")[-200:]
+                                          for p in sorted(Path(d).glob("*.log")) if p.stat().st_size)
+                        raise RuntimeError(f"echo robots did not join (joined {sorted(joined)}, "
+                                           f"exited {dead}) {logs}".strip())
+                    cond.wait(min(left, 0.2))
+
+            def tick() -> None:
+                with cond:
+                    waiting.update(ids)
+                for i in ids:
+                    pubs[i].put(senses[i])
+                with cond:
+                    while waiting:
+                        if not cond.wait(5.0):
+                            raise RuntimeError(f"echo robots {sorted(waiting)} did not answer in 5 s")
+
+            t_end = time.perf_counter() + warmup_s
+            while time.perf_counter() < t_end:
+                tick()
+            pids = {p.pid: "robot" for p in procs}
+            a = CpuSample(0, pids)
+            t0 = time.perf_counter()
+            count = 0
+            while True:
+                for _ in range(50):
+                    tick()
+                count += 50
+                if time.perf_counter() - t0 >= seconds:
+                    break
+            wall = time.perf_counter() - t0
+            b = CpuSample(count, pids)
+            res.ticks, res.wall_s = count, round(wall, 3)
+            res.ticks_per_s = round(count / wall, 1)
+            res.world_router_ms_per_tick, res.robots_ms_per_tick = cpu_per_tick(a, b)
+            res.end = "done"
+            res.extra = {"stray_acts": strays[0]}
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:
+            res.error = f"{type(exc).__name__}: {exc}"
+        finally:
+            stop_all(procs, grace_s=3.0)
+            for s in subs:
+                s.undeclare()
+            for p in pubs.values():
+                p.undeclare()
+    return res
+
+
+# -- output --------------------------------------------------------------------------------------
+def _fmt(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def find(results: list[Result], kind: str, n: int) -> Result | None:
+    return next((r for r in results if r.kind == kind and r.robots == n and not r.error), None)
+
+
+def ratios(results: list[Result], echo_kind: str = ECHO) -> dict[int, float | None]:
+    """zenoh colony ticks/s over echo ticks/s, per N measured by both."""
+    out = {}
+    for n in sorted(set(ZENOH_N) & set(ECHO_N)):
+        c, e = find(results, "zenoh colony", n), find(results, echo_kind, n)
+        out[n] = round(c.ticks_per_s / e.ticks_per_s, 3) if c and e and e.ticks_per_s else None
+    return out
+
+
+def render(console: Console, results: list[Result], sizes: tuple[int, int], quick: bool) -> None:
+    t = Table(title=f"pega ticks per second ({os.cpu_count()} cores{', --quick' if quick else ''})",
+              caption="colony = physics (pymunk world) + brains + transport; echo = transport only")
+    for name, justify in (("measurement", "left"), ("N", "right"), ("gens", "right"), ("ticks", "right"),
+                          ("wall s", "right"), ("ticks/s", "right"), ("robot-ticks/s", "right"),
+                          ("CPU ms/tick\nworld+router", "right"), ("CPU ms/tick\nrobots (sum)", "right")):
+        t.add_column(name, justify=justify, style="bold" if name == "ticks/s" else None)
+    for r in results:
+        t.add_row(r.kind, str(r.robots), _fmt(r.generations, "d"), str(r.ticks), f"{r.wall_s:.1f}",
+                  f"{r.ticks_per_s:,.0f}", f"{r.robot_ticks_per_s:,.0f}",
+                  _fmt(r.world_router_ms_per_tick, ".3f"), _fmt(r.robots_ms_per_tick, ".3f"),
+                  style="red" if r.error else None)
+    console.print(t)
+    for r in results:
+        if r.error:
+            console.print(f"[red]{r.kind} N={r.robots} failed: {r.error}[/red]")
+    console.print(
+        f"Echo: sense {sizes[0]} B, act {sizes[1]} B (services.wire encodings), BLOCK, lockstep. "
+        f"'{ECHO}': the world loop uses a client session of the router, the colony's hops "
+        f"(world -> router -> robot); '{ECHO_ROUTER}': it publishes from the router session "
+        "(one hop less). CPU 'world+router' is the world process plus this process (router; for the "
+        "echo also its world loop; for inproc all of it). inproc brains run in the world's process.")
+    console.print("[bold]The colony figures include physics and brains; the echo has neither.[/bold]")
+    for kind in (ECHO, ECHO_ROUTER):
+        for n, q in ratios(results, kind).items():
+            if q is None:
+                console.print(f"ratio zenoh colony / {kind} at N={n}: [red]not available[/red]")
+                continue
+            mark = "[green]meets[/green]" if q >= TARGET_RATIO else "[red]below[/red]"
+            console.print(f"ratio zenoh colony / {kind} at N={n}: [bold]{q:.2f}[/bold] "
+                          f"({mark} the target >= {TARGET_RATIO})")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="shorter runs (a smoke test, noisier numbers)")
+    p.add_argument("--json", metavar="FILE", help="also write the numbers as JSON to FILE")
+    args = p.parse_args(argv)
+
+    def on_term(*_):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)  # so that every finally: runs and stops our processes
+    console = Console(width=None if sys.stdout.isatty() else 120)
+    gens = GENERATIONS_QUICK if args.quick else GENERATIONS
+    echo_s, warm_s = (1.0, 0.3) if args.quick else (3.0, 1.0)
+    sizes = message_sizes()
+    results: list[Result] = []
+    t0 = time.perf_counter()
+    plan = ([(ECHO, n) for n in ECHO_N] + [(ECHO_ROUTER, n) for n in ECHO_N]
+            + [("zenoh", n) for n in ZENOH_N] + [("inproc", n) for n in INPROC_N])
+    try:
+        for what, n in plan:
+            label = f"{what if what in (ECHO, ECHO_ROUTER) else what + ' colony'} N={n}"
+            with console.status(f"running {label} ..."):
+                if what in (ECHO, ECHO_ROUTER):
+                    r = echo_run(n, echo_s, warm_s, on_router=what == ECHO_ROUTER)
+                else:
+                    r = colony_run(what, n, gens[(what, n)])
+            results.append(r)
+            console.log(f"{label}: {r.ticks_per_s:,.0f} ticks/s over {r.wall_s:.1f} s"
+                        + (f" [red]{r.error}[/red]" if r.error else ""))
+    except KeyboardInterrupt:
+        console.print("[red]interrupted[/red]")
+        render(console, results, sizes, args.quick)
+        return 130
+    total = time.perf_counter() - t0
+    render(console, results, sizes, args.quick)
+    console.print(f"bench wall time {total:.0f} s")
+    if args.json:
+        doc = {
+            "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
+                        "python": platform.python_version()},
+            "quick": args.quick, "bench_wall_s": round(total, 1),
+            "message_bytes": {"sense": sizes[0], "act": sizes[1]},
+            "results": [asdict(r) | {"robot_ticks_per_s": round(r.robot_ticks_per_s, 1)} for r in results],
+            "ratio_colony_over_echo": {str(n): q for n, q in ratios(results, ECHO).items()},
+            "ratio_colony_over_echo_world_on_router":
+                {str(n): q for n, q in ratios(results, ECHO_ROUTER).items()},
+            "target_ratio": TARGET_RATIO,
+            "note": "colony figures include physics and brains; the echo is transport only",
+        }
+        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+    return 1 if any(r.error for r in results) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
