@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/pega run --task phototaxis --robots 2 --generations 30 --seed 1 --out runs/default
+	$(BIN)/pega run --task phototaxis --robots 2 --generations 30 --seed 1 --out runs/default --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

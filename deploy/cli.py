@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -109,19 +110,21 @@ def cmd_run(args) -> int:
         raise ConfigError(f"{out} already holds a run; pass --force to overwrite or choose another --out")
     view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task)
     live = None if args.quiet else view.live(console)
+    interrupted = False
     try:
         if live:
             live.start()
         summary = launch(cfg, out, listen=args.listen, connect=args.connect, jobs=args.jobs, view=view)
     except KeyboardInterrupt:
-        if live:
-            live.stop()
-        console.print(f"[yellow]interrupted[/]; partial results in {out}")
-        return 130
+        interrupted = True
+        summary = json.loads((out / "summary.json").read_text())
     finally:
         if live:
             live.stop()
     print_summary(summary, out, console)
+    if interrupted:
+        console.print(f"[yellow]interrupted[/]: every process stopped; the records so far are in {out}")
+        return 0
     return 1 if summary.get("failed_runs") else 0
 
 

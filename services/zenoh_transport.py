@@ -77,7 +77,7 @@ class ZenohTransport:
             elif rid in self.alive:
                 self.alive.discard(rid)
                 self._dead_new.append(rid)
-                log.warning("robot %d died (liveliness token gone)", rid)
+                log.warning("robot %d died (liveliness token gone) during tick %d", rid, self.tick)
             self.cond.notify_all()
 
     def _on_act(self, sample: zenoh.Sample) -> None:

@@ -59,7 +59,8 @@ def test_ctrl_c_stops_every_process_and_keeps_the_records(tmp_path, reaper):
         _, err = proc.communicate(timeout=60)
         with tap.cond:
             seen = [dict(r) for r in tap.seen]
-    assert proc.returncode == 130, err
+    assert proc.returncode == 0, err
+    assert b"interrupted" in err
     try:
         os.killpg(proc.pid, 0)
         alive = True
