@@ -63,7 +63,7 @@ INPROC_N = (2, 8, 64)
 ECHO_N = (2, 8)
 TARGET_RATIO = 0.5
 ECHO = "zenoh echo"
-ECHO_ROUTER = "zenoh echo, world on router"
+ECHO_ROUTER = "zenoh echo (router)"
 CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
 
@@ -78,6 +78,7 @@ class Result:
     generations: int | None = None
     world_router_ms_per_tick: float | None = None
     robots_ms_per_tick: float | None = None
+    others_cores: float | None = None  # CPU other processes of the machine used meanwhile
     end: str = ""
     error: str | None = None
     extra: dict = field(default_factory=dict)
@@ -127,31 +128,47 @@ def children() -> dict[int, str]:
     return out
 
 
+def machine_busy_s() -> float | None:
+    """CPU seconds the whole machine spent busy since boot (all cores), from /proc/stat."""
+    try:
+        with open("/proc/stat", "rb") as f:
+            v = [int(x) for x in f.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    user, nice, system, _idle, _iowait, irq, softirq, steal = v
+    return (user + nice + system + irq + softirq + steal) / CLK_TCK
+
+
 class CpuSample:
-    """CPU seconds of this process and of each child process at one moment, with the tick then."""
+    """CPU seconds of this process, of each child process and of the machine at one moment."""
 
     def __init__(self, tick: int, pids: dict[int, str]):
         self.tick, self.t = tick, time.perf_counter()
         self.self_s = self_cpu_s()
         self.procs = {pid: (role, proc_cpu_s(pid)) for pid, role in pids.items()}
+        self.machine_s = machine_busy_s()
 
 
-def cpu_per_tick(a: CpuSample, b: CpuSample) -> tuple[float | None, float | None]:
-    """(world+router, robots) CPU milliseconds per tick between two samples."""
-    ticks = b.tick - a.tick
-    if ticks <= 0:
-        return None, None
+def cpu_per_tick(a: CpuSample, b: CpuSample) -> tuple[float | None, float | None, float | None]:
+    """(world+router, robots) CPU milliseconds per tick between two samples, and the CPU (in
+    cores) that other processes of the machine used meanwhile."""
+    ticks, wall = b.tick - a.tick, b.t - a.t
+    if ticks <= 0 or wall <= 0:
+        return None, None, None
     world = b.self_s - a.self_s
     robots = 0.0
     for pid, (role, cpu_b) in b.procs.items():
         cpu_a = a.procs.get(pid, (role, None))[1]
         if cpu_a is None or cpu_b is None:
-            return None, None
+            return None, None, None
         if role == "robot":
             robots += cpu_b - cpu_a
         else:
             world += cpu_b - cpu_a
-    return 1000 * world / ticks, 1000 * robots / ticks
+    others = None
+    if a.machine_s is not None and b.machine_s is not None:
+        others = max(0.0, (b.machine_s - a.machine_s - world - robots) / wall)
+    return 1000 * world / ticks, 1000 * robots / ticks, others
 
 
 class CpuView:
@@ -186,10 +203,10 @@ class CpuView:
         except Exception:  # a callback on a Zenoh thread must never raise
             pass
 
-    def per_tick(self) -> tuple[float | None, float | None]:
+    def per_tick(self) -> tuple[float | None, float | None, float | None]:
         with self.lock:
             if self.first is None or self.last is None:
-                return None, None
+                return None, None, None
             return cpu_per_tick(self.first, self.last)
 
 
@@ -201,7 +218,7 @@ def colony_run(transport: str, n: int, generations: int) -> Result:
     view = CpuView()
     with tempfile.TemporaryDirectory(prefix="pega-bench-") as d:
         listen = bus.free_endpoint() if transport == "zenoh" else None
-        cpu0 = self_cpu_s()
+        a = CpuSample(0, {})
         try:
             summary = launch(cfg, Path(d), listen=listen,
                              view=view if transport == "zenoh" else None)
@@ -210,7 +227,7 @@ def colony_run(transport: str, n: int, generations: int) -> Result:
         except Exception as exc:
             res.error = f"{type(exc).__name__}: {exc}"
             return res
-        cpu = self_cpu_s() - cpu0
+        b = CpuSample(0, {})
         runs = summary.get("runs") or []
         if not runs:
             logs = sorted((Path(d) / "logs").glob("world-*.log"))
@@ -224,11 +241,12 @@ def colony_run(transport: str, n: int, generations: int) -> Result:
                      "launch_wall_s": summary.get("wall_s"), "failed_runs": summary.get("failed_runs")}
         if r["end"] != "done" or summary.get("failed_runs"):
             res.error = f"run ended {r['end']!r}, failed runs {summary.get('failed_runs')}"
-    if transport == "inproc":
-        res.world_router_ms_per_tick = 1000 * cpu / res.ticks if res.ticks else None
-        res.robots_ms_per_tick = None  # brains run inside the world's process
+    if transport == "inproc":  # brains run inside the world's process, which is this one
+        b.tick = res.ticks
+        a.t = b.t - res.wall_s  # the colony loop's own wall time, not the launch's
+        res.world_router_ms_per_tick, _, res.others_cores = cpu_per_tick(a, b)
     else:
-        res.world_router_ms_per_tick, res.robots_ms_per_tick = view.per_tick()
+        res.world_router_ms_per_tick, res.robots_ms_per_tick, res.others_cores = view.per_tick()
     return res
 
 
@@ -327,7 +345,7 @@ def echo_run(n: int, seconds: float, warmup_s: float, on_router: bool = False,
             b = CpuSample(count, pids)
             res.ticks, res.wall_s = count, round(wall, 3)
             res.ticks_per_s = round(count / wall, 1)
-            res.world_router_ms_per_tick, res.robots_ms_per_tick = cpu_per_tick(a, b)
+            res.world_router_ms_per_tick, res.robots_ms_per_tick, res.others_cores = cpu_per_tick(a, b)
             res.end = "done"
             res.extra = {"stray_acts": strays[0]}
         except (KeyboardInterrupt, SystemExit):
@@ -366,13 +384,14 @@ def render(console: Console, results: list[Result], sizes: tuple[int, int], quic
               caption="colony = physics (pymunk world) + brains + transport; echo = transport only")
     for name, justify in (("measurement", "left"), ("N", "right"), ("gens", "right"), ("ticks", "right"),
                           ("wall s", "right"), ("ticks/s", "right"), ("robot-ticks/s", "right"),
-                          ("CPU ms/tick\nworld+router", "right"), ("CPU ms/tick\nrobots (sum)", "right")):
+                          ("CPU ms/tick\nworld+router", "right"), ("CPU ms/tick\nrobots (sum)", "right"),
+                          ("others\ncores", "right")):
         t.add_column(name, justify=justify, style="bold" if name == "ticks/s" else None)
     for r in results:
         t.add_row(r.kind, str(r.robots), _fmt(r.generations, "d"), str(r.ticks), f"{r.wall_s:.1f}",
                   f"{r.ticks_per_s:,.0f}", f"{r.robot_ticks_per_s:,.0f}",
                   _fmt(r.world_router_ms_per_tick, ".3f"), _fmt(r.robots_ms_per_tick, ".3f"),
-                  style="red" if r.error else None)
+                  _fmt(r.others_cores, ".2f"), style="red" if r.error else None)
     console.print(t)
     for r in results:
         if r.error:
@@ -380,9 +399,10 @@ def render(console: Console, results: list[Result], sizes: tuple[int, int], quic
     console.print(
         f"Echo: sense {sizes[0]} B, act {sizes[1]} B (services.wire encodings), BLOCK, lockstep. "
         f"'{ECHO}': the world loop uses a client session of the router, the colony's hops "
-        f"(world -> router -> robot); '{ECHO_ROUTER}': it publishes from the router session "
+        f"(world -> router -> robot); '{ECHO_ROUTER}': the world loop publishes from the router session itself "
         "(one hop less). CPU 'world+router' is the world process plus this process (router; for the "
-        "echo also its world loop; for inproc all of it). inproc brains run in the world's process.")
+        "echo also its world loop; for inproc all of it; inproc brains run there). 'others cores': CPU that "
+        "other processes of the machine used meanwhile, in cores; above ~0.2 the figures are disturbed.")
     console.print("[bold]The colony figures include physics and brains; the echo has neither.[/bold]")
     for kind in (ECHO, ECHO_ROUTER):
         for n, q in ratios(results, kind).items():
@@ -408,6 +428,10 @@ def main(argv: list[str] | None = None) -> int:
     gens = GENERATIONS_QUICK if args.quick else GENERATIONS
     echo_s, warm_s = (1.0, 0.3) if args.quick else (3.0, 1.0)
     sizes = message_sizes()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+    if load > 0.5:
+        console.print(f"[yellow]load average {load:.2f} before the bench: other processes compete "
+                      "for the cores; see the 'others cores' column[/yellow]")
     results: list[Result] = []
     t0 = time.perf_counter()
     plan = ([(ECHO, n) for n in ECHO_N] + [(ECHO_ROUTER, n) for n in ECHO_N]
@@ -434,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
         doc = {
             "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                         "python": platform.python_version()},
-            "quick": args.quick, "bench_wall_s": round(total, 1),
+            "quick": args.quick, "bench_wall_s": round(total, 1), "loadavg_before": round(load, 2),
             "message_bytes": {"sense": sizes[0], "act": sizes[1]},
             "results": [asdict(r) | {"robot_ticks_per_s": round(r.robot_ticks_per_s, 1)} for r in results],
             "ratio_colony_over_echo": {str(n): q for n, q in ratios(results, ECHO).items()},

@@ -13,13 +13,14 @@ def _f(x, fmt="{:.1f}") -> str:
 
 def print_summary(summary: dict, out: Path, console) -> None:
     t = Table(title=f"{summary.get('transport', '')} colony — results in {out}")
-    for col in ("run", "end", "ticks", "sim min", "wall s", "ticks/s", "first-5 F", "last-5 F",
-                "final best", "deaths", "dropped"):
-        t.add_column(col, justify="right")
+    for col in ("run", "end", "ticks", "sim min", "wall s", "tick/s", "F 1-5", "F -5", "best",
+                "dead", "drop"):
+        t.add_column(col, justify="right", no_wrap=True)
     for s in summary.get("runs", []):
         dropped = sum((s.get("transport") or {}).get("dropped", {}).values())
         t.add_row(str(s["run"]), s["end"], str(s["ticks"]), f"{s['t_sim'] / 60:.1f}", f"{s['wall_s']:.1f}",
                   f"{s['ticks_per_s']:.0f}", _f(s["first5_mean"]), _f(s["last5_mean"]),
                   _f(s["final_best_mean"]), str(s["world"]["deaths"]), str(dropped))
     console.print(t)
+    console.print("F 1-5 / F -5: mean fitness of the first / last 5 generations; best: mean final best")
     console.print(f"wall time {summary.get('wall_s', 0):.1f} s")

@@ -54,8 +54,8 @@ def park(w: World, i: int) -> None:
 def pair(dist: float = 0.5, n: int = 2, **cfg_kw) -> World:
     """Robots 0 and 1, ``dist`` apart on y = 0.9, facing each other; any others parked."""
     w = make_world(n, **cfg_kw)
-    place(w, 0, 0.4, 0.9, 0.0)
-    place(w, 1, 0.4 + dist, 0.9, math.pi)
+    place(w, 0, 0.5, 0.9, 0.0)
+    place(w, 1, 0.5 + dist, 0.9, math.pi)
     for i in range(2, n):
         park(w, i)
     return w
@@ -428,7 +428,7 @@ def send_many(ber: float, n_frames: int = 60):
     frames = [protocol.data(0, 1, np.array([(i >> b) & 1 for b in range(14)], np.uint8), i % 100, False)
               for i in range(n_frames)]
     pending, got = list(frames), []
-    for _ in range(n_frames * 6 + 10):
+    for _ in range(n_frames * 10 + 10):
         s = w.senses()
         got += s[1].rx
         if not pending and not s[0].tx_busy:
@@ -437,7 +437,8 @@ def send_many(ber: float, n_frames: int = 60):
         if pending and not s[0].tx_busy:
             cmds[0] = Command(Action.STOP, tx=pending.pop(0))
         w.step(cmds)
-    got += w.senses()[1].rx
+    else:
+        raise AssertionError("transmission did not finish")
     return w, frames, got
 
 

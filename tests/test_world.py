@@ -8,6 +8,7 @@ arena, so the region x, y in [0.15, 1.7] where the tests put their robots is cle
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -561,6 +562,14 @@ def test_frame_ticks():
     assert cfg.frame_ticks(64) == 32
     assert WorldConfig(tick_s=0.05).frame_ticks(10) == 10
     assert WorldConfig(baud=100.0).frame_ticks(10) == 10
+
+
+@pytest.mark.parametrize("tick_s", ["0.1", "0.05", "0.3"])
+def test_frame_ticks_is_exact_ceiling_for_every_frame_size(tick_s):
+    cfg = WorldConfig(tick_s=float(tick_s))
+    for n in range(1, cfg.max_frame_bytes + 1):
+        want = math.ceil(Fraction(n * cfg.bits_per_byte) / (Fraction(200) * Fraction(tick_s)))
+        assert cfg.frame_ticks(n) == want, f"{n} bytes at tick_s={tick_s}"
 
 
 @pytest.mark.parametrize("kw", [dict(tick_s=0.0), dict(robot_radius=-1.0), dict(substeps=0),
