@@ -434,8 +434,10 @@ def main(argv: list[str] | None = None) -> int:
                       "for the cores; see the 'others cores' column[/yellow]")
     results: list[Result] = []
     t0 = time.perf_counter()
-    plan = ([(ECHO, n) for n in ECHO_N] + [(ECHO_ROUTER, n) for n in ECHO_N]
-            + [("zenoh", n) for n in ZENOH_N] + [("inproc", n) for n in INPROC_N])
+    # Each echo runs right before the colony of the same N, so that both see about the same load.
+    plan = [(what, n) for n in sorted(set(ECHO_N) | set(ZENOH_N))
+            for what in (ECHO, ECHO_ROUTER, "zenoh")
+            if n in (ZENOH_N if what == "zenoh" else ECHO_N)] + [("inproc", n) for n in INPROC_N]
     try:
         for what, n in plan:
             label = f"{what if what in (ECHO, ECHO_ROUTER) else what + ' colony'} N={n}"

@@ -84,12 +84,22 @@ def test_ir_robot_0_1m_off_the_sensor_axis_triggers_only_that_side(rel_deg, expe
         f"robot 0.1 m away at {rel_deg:+}° gave ir_left={s.ir_left}, ir_right={s.ir_right}")
 
 
+@pytest.mark.parametrize("gap", [0.01, 0.05])
+def test_ir_robot_dead_ahead_is_seen_by_both_sensor_cones(gap):
+    w = make_world(2)
+    place(w, 0, 0.9, 0.9, 0.0)
+    place(w, 1, 0.9 + 2 * R + gap, 0.9, 0.0)
+    s = w.senses()[0]
+    assert (s.ir_left, s.ir_right) == (True, True), "a robot straight ahead must trigger both IR cones"
+
+
 @pytest.mark.parametrize("rel_deg, expect", [(30.0, (True, False)), (-30.0, (False, True))])
-def test_ir_wall_0_1m_off_the_sensor_axis_triggers_only_that_side(rel_deg, expect):
+def test_ir_wall_0_15m_off_the_sensor_axis_triggers_only_that_side(rel_deg, expect):
     w = make_world(1)
-    # the sensor ray at heading + rel points straight at the left wall (x = 0, 0.01 m thick)
+    # the sensor axis at heading + rel points straight at the left wall (x = 0, 0.01 m thick);
+    # the other sensor's nearest ray (its cone's inner edge) meets the wall at 50°, 0.29 m away
     heading = math.pi - math.radians(rel_deg)
-    x = 0.10 + R + 0.01
+    x = 0.15 + R + 0.01
     place(w, 0, x, 0.9, heading)
     s = w.senses()[0]
     assert (s.ir_left, s.ir_right) == expect

@@ -46,10 +46,15 @@ def draw_layout(cfg: WorldConfig, n_robots: int, rng: np.random.Generator) -> La
                    for b in boxes):
                 boxes.append(Box(float(x), float(y), half))
                 break
+        else:
+            raise ValueError(f"cannot place {cfg.obstacles} obstacles of {cfg.obstacle_size} m "
+                             f"in a {cfg.arena_w}x{cfg.arena_h} m arena")
     for _attempt in range(1000):
         lx, ly = rng.uniform(0.3, cfg.arena_w - 0.3), rng.uniform(0.3, cfg.arena_h - 0.3)
         if _clear(lx, ly, cfg.lamp_radius + 0.1, boxes, [], 0):
             break
+    else:
+        raise ValueError(f"cannot place the lamp in a {cfg.arena_w}x{cfg.arena_h} m arena")
     points: list[tuple[float, float]] = [(float(lx), float(ly))]
     starts = []
     for _ in range(n_robots):

@@ -21,6 +21,7 @@ class WorldConfig:
     speed: float = 0.15
     turn_rate: float = 1.5
     ir_angle_deg: float = 30.0
+    ir_cone_deg: float = 10.0
     ir_range: float = 0.30
     ir_threshold: float = 0.20
     beacon_range: float = 1.0

@@ -48,6 +48,7 @@ class World:
         self.light = self.layout.light
         self.space = pymunk.Space()
         self.space.collision_slop = 0.0005
+        self.space.collision_bias = 1e-9  # resolve overlaps within a substep or two: motors push hard
         self.space.iterations = 10
         self._build_static()
         self.bodies: list[pymunk.Body] = []
@@ -68,8 +69,10 @@ class World:
         self.channel = Channel(cfg.bit_error_rate, rng)
         self.stats = WorldStats()
         self._touching: dict[int, int] = {}
-        self.space.on_collision(ROBOT, None, begin=_on_begin, data=self.stats)
-        self._ir_rel = (math.radians(cfg.ir_angle_deg), -math.radians(cfg.ir_angle_deg))
+        self.space.on_collision(ROBOT, ROBOT, begin=_on_begin, data=self.stats)
+        self.space.on_collision(ROBOT, STATIC, begin=_on_begin, data=self.stats)
+        a, c = math.radians(cfg.ir_angle_deg), math.radians(cfg.ir_cone_deg)
+        self._ir_rays = ((a - c, a, a + c), (-a + c, -a, -a - c))
         self._ir_filters = [pymunk.ShapeFilter(group=i + 1, mask=SEEN_BY_IR) for i in self.robot_ids]
 
     def _build_static(self) -> None:
@@ -105,11 +108,16 @@ class World:
         cfg, b = self.cfg, self.bodies[i]
         reach = cfg.robot_radius + cfg.ir_range
         out = []
-        for rel in self._ir_rel:
-            a = b.angle + rel
-            end = (b.position.x + reach * math.cos(a), b.position.y + reach * math.sin(a))
-            hit = self.space.segment_query_first(b.position, end, 0.0, self._ir_filters[i])
-            out.append(hit is not None and hit.alpha * reach - cfg.robot_radius < cfg.ir_threshold)
+        for rays in self._ir_rays:
+            seen = False
+            for rel in rays:
+                a = b.angle + rel
+                end = (b.position.x + reach * math.cos(a), b.position.y + reach * math.sin(a))
+                hit = self.space.segment_query_first(b.position, end, 0.0, self._ir_filters[i])
+                if hit is not None and hit.alpha * reach - cfg.robot_radius < cfg.ir_threshold:
+                    seen = True
+                    break
+            out.append(seen)
         return out[0], out[1]
 
     def _clear_line(self, i: int, j: int) -> bool:
