@@ -12,6 +12,7 @@ World:
 
 from __future__ import annotations
 
+import functools
 import re
 
 ROOT = "pega"
@@ -60,6 +61,7 @@ def end(colony: str) -> str:
 _ROBOT_KEY = re.compile(r"^pega/[^/]+/(?:alive/)?robot/(\d+)(?:/[a-z]+)?$")
 
 
+@functools.lru_cache(maxsize=4096)
 def robot_of(key: str) -> int | None:
     """Robot id named in a per-robot key, or None if the key names none."""
     m = _ROBOT_KEY.match(key)

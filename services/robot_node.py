@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--colony", help="colony name (default: the config's)")
     args = p.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format=f"robot {args.id}: %(message)s")
+    logging.basicConfig(level=logging.WARNING, format=f"%(asctime)s robot {args.id}: %(message)s")
     try:
         cfg = load(args.config)
         bus.check_endpoint(args.connect)

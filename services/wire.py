@@ -16,6 +16,9 @@ from pega_core.interface import Action, Command, GenerationRecord, Phase, Sense
 
 MAX_FRAME = 255
 MAX_FRAMES = 16
+ACTIONS = frozenset(int(a) for a in Action)
+PHASES = frozenset(int(p) for p in Phase)
+EVENTS = frozenset(("crossover", "best_bit", "mutation", "none"))
 
 
 class BadMessage(ValueError):
@@ -87,7 +90,7 @@ def decode_act(raw: bytes, n_bits: int) -> tuple[int, int, Command, GenerationRe
     obj = _unpack(raw)
     robot, tick = _field(obj, "r", int), _field(obj, "t", int)
     action, phase = _field(obj, "a", int), _field(obj, "p", int)
-    if action not in tuple(Action) or phase not in tuple(Phase):
+    if action not in ACTIONS or phase not in PHASES:
         raise BadMessage("bad_field", f"a={action} p={phase}")
     tx = obj.get("x")
     if tx is not None and (type(tx) is not bytes or not 0 < len(tx) <= MAX_FRAME):
@@ -132,7 +135,7 @@ def decode_record_dict(d, n_bits: int, robot: int | None = None) -> GenerationRe
     if robot is not None and rid != robot:
         raise BadMessage("wrong_robot", f"status of {rid} from {robot}")
     event = _field(d, "event", str, "bad_status")
-    if event not in ("crossover", "best_bit", "mutation", "none"):
+    if event not in EVENTS:
         raise BadMessage("bad_status", f"event={event!r}")
     partner = d.get("partner")
     if partner is not None and type(partner) is not int:

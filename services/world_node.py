@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, help="run directory for generations.jsonl and summary.json")
     p.add_argument("--colony")
     args = p.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format="world: %(message)s")
+    logging.basicConfig(level=logging.WARNING, format="%(asctime)s world: %(message)s")
     try:
         cfg = load(args.config)
         bus.check_endpoint(args.connect)
