@@ -7,7 +7,6 @@ in this process (or, with several jobs, in spawned worker processes, one run eac
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -154,7 +153,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
             with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
                 futures = [pool.submit(run_inproc_one, text, r, str(out)) for r in range(runs)]
                 for f in as_completed(futures):
-                    s = f.result()
+                    f.result()
                     if view is not None:
                         view.add_completed(cfg.run.robots * cfg.run.generations)
         elif cfg.run.transport == "inproc":

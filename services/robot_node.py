@@ -8,7 +8,6 @@ SIGTERM / SIGINT. Bad sense messages are dropped and counted, never fatal.
 
 from __future__ import annotations
 
-import argparse
 import logging
 import os
 import signal
@@ -20,7 +19,7 @@ from pega_core.brain import Brain
 from pega_core.seeds import robot_rng
 
 from . import bus, keys, wire
-from .config import ConfigError, load
+from .node_args import load_node, node_parser
 from .zenoh_transport import DropCounter
 
 log = logging.getLogger("pega.robot")
@@ -49,7 +48,7 @@ class RobotNode:
             try:
                 sense = wire.decode_sense(sample.payload.to_bytes())
             except wire.BadMessage as exc:
-                self.drops.drop(exc.kind, str(exc))
+                self.drops.drop(exc.kind, exc.detail)
                 return
             with self.lock:
                 if sense.tick <= self.last_tick:
@@ -80,21 +79,11 @@ class RobotNode:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="pega robot", description="Run one robot process of a colony.")
-    p.add_argument("--config", required=True, help="colony config TOML (as written by pega run)")
+    p = node_parser("pega robot", "Run one robot process of a colony.")
     p.add_argument("--id", type=int, required=True, help="robot id, 0..robots-1")
-    p.add_argument("--run", type=int, default=0, help="run index (selects the seed stream)")
-    p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
-    p.add_argument("--colony", help="colony name (default: the config's)")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format=f"%(asctime)s robot {args.id}: %(message)s")
-    try:
-        cfg = load(args.config)
-        bus.check_endpoint(args.connect)
-        colony = keys.check_colony(args.colony or cfg.run.colony)
-    except (ConfigError, ValueError) as exc:
-        print(f"pega robot: {exc}", file=sys.stderr)
-        return 2
+    cfg, colony = load_node(args, "pega robot")
     if not 0 <= args.id < cfg.run.robots:
         print(f"pega robot: --id must be in 0..{cfg.run.robots - 1}, got {args.id}", file=sys.stderr)
         return 2

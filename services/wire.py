@@ -26,7 +26,7 @@ class BadMessage(ValueError):
 
     def __init__(self, kind: str, detail: str = ""):
         super().__init__(f"{kind}: {detail}" if detail else kind)
-        self.kind = kind
+        self.kind, self.detail = kind, detail
 
 
 def _unpack(raw: bytes) -> dict:

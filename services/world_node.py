@@ -6,7 +6,6 @@ Waits until every robot's liveliness token is seen, runs the colony to its end, 
 
 from __future__ import annotations
 
-import argparse
 import logging
 import signal
 import sys
@@ -18,7 +17,7 @@ from pega_core.tasks import get_task
 
 from . import bus, keys, wire
 from .colony import run_colony
-from .config import ConfigError, load
+from .node_args import load_node, node_parser
 from .records import RecordWriter, write_json_atomic
 from .zenoh_transport import ZenohTransport
 
@@ -26,21 +25,11 @@ log = logging.getLogger("pega.world")
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="pega world", description="Run the world process of a colony.")
-    p.add_argument("--config", required=True)
-    p.add_argument("--run", type=int, default=0)
-    p.add_argument("--connect", required=True)
+    p = node_parser("pega world", "Run the world process of a colony.")
     p.add_argument("--out", required=True, help="run directory for generations.jsonl and summary.json")
-    p.add_argument("--colony")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s world: %(message)s")
-    try:
-        cfg = load(args.config)
-        bus.check_endpoint(args.connect)
-        colony = keys.check_colony(args.colony or cfg.run.colony)
-    except (ConfigError, ValueError) as exc:
-        print(f"pega world: {exc}", file=sys.stderr)
-        return 2
+    cfg, colony = load_node(args, "pega world")
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())

@@ -89,7 +89,7 @@ class ZenohTransport:
             try:
                 rid, tick, cmd, rec = wire.decode_act(sample.payload.to_bytes(), self.n_bits)
             except wire.BadMessage as exc:
-                self.drops.drop(exc.kind, f"from robot {key_rid}: {exc}")
+                self.drops.drop(exc.kind, f"from robot {key_rid}: {exc.detail}")
                 return
             if rid != key_rid:
                 self.drops.drop("wrong_robot", f"robot {rid} on robot {key_rid}'s key")

@@ -5,11 +5,15 @@ from __future__ import annotations
 import json
 import os
 import signal
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 
-from services.config import ColonyConfig, from_dict
+from pega_core.tasks import get_task
+from services import keys, wire
+from services.config import ColonyConfig, from_dict, to_toml
 
 FAST = {"brain": {"eval_s": 8.0, "seek_s": 20.0}}
 
@@ -46,3 +50,50 @@ def reaper():
             os.waitpid(pid, 0)
         except ChildProcessError:
             pass
+
+
+class StatusTap:
+    """Subscribes to a colony's status records; lets a test wait for a given record."""
+
+    def __init__(self, session, colony: str, n_bits: int):
+        self.cond = threading.Condition()
+        self.seen: list[dict] = []
+        self.n_bits = n_bits
+        self.sub = session.declare_subscriber(keys.all_status(colony), self._on)
+
+    def _on(self, sample):
+        rec = wire.decode_status(sample.payload.to_bytes(), self.n_bits)
+        with self.cond:
+            self.seen.append(wire.record_to_dict(rec))
+            self.cond.notify_all()
+
+    def wait_for(self, pred, timeout=60.0) -> bool:
+        with self.cond:
+            return self.cond.wait_for(lambda: any(pred(r) for r in self.seen), timeout)
+
+    def snapshot(self, pred=lambda r: True) -> list[dict]:
+        with self.cond:
+            return [dict(r) for r in self.seen if pred(r)]
+
+
+@contextmanager
+def zenoh_colony(cfg: ColonyConfig, out: Path, reaper: list[int], listen: str | None = None):
+    """A ZenohColony (router embedded here) writing into ``out``, with a StatusTap on it.
+
+    Yields (colony, tap, start): call ``start()`` to launch run 0; the processes are closed at exit.
+    """
+    from deploy.launcher import ZenohColony
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.toml").write_text(to_toml(cfg))
+    colony = ZenohColony(cfg, out, listen, None, view=None)
+    try:
+        tap = StatusTap(colony.session, cfg.run.colony, get_task(cfg.run.task).layout.n_bits)
+
+        def start():
+            colony.start_run(0)
+            reaper.extend(p.pid for p in colony.procs)
+
+        yield colony, tap, start
+    finally:
+        colony.close()

@@ -73,3 +73,16 @@ def test_help_mentions_every_run_option():
     for opt in ("--task", "--robots", "--generations", "--seed", "--out", "--transport", "--runs",
                 "--colony", "--listen", "--connect"):
         assert opt in res.stdout
+
+
+def test_run_can_join_an_existing_router(tmp_path):
+    from services import bus
+
+    ep = bus.free_endpoint()
+    cfg = tmp_path / "fast.toml"
+    cfg.write_text("[brain]\neval_s = 5.0\nseek_s = 10.0\n")
+    with bus.open_router(ep):
+        res = pega("run", "--config", str(cfg), "--generations", "2", "--connect", ep,
+                   "--out", str(tmp_path / "joined"), "--colony", "joined", "--quiet")
+    assert res.returncode == 0, res.stderr
+    assert len(read_records(tmp_path / "joined" / "generations.jsonl")) == 4

@@ -40,8 +40,7 @@ def test_best_is_monotone_and_follows_each_robots_history(tmp_path):
         for r in mine:
             running = max(running, r["fitness"])
             assert r["best_fitness"] == running
-        # crossover only ever happens with a partner that was strictly fitter
-        by_gen = {(r["robot"], r["generation"]): r for r in recs}
+        # crossover only ever happens with a partner
         for r in mine:
             if r["event"] == "crossover":
                 assert r["partner"] is not None

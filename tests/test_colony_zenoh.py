@@ -6,17 +6,14 @@ import json
 import math
 import os
 import signal
-import threading
 
 import msgpack
-import pytest
 
-from deploy.launcher import ZenohColony, launch
-from services import bus, keys, wire
+from deploy.launcher import launch
+from services import keys
 from services.records import read_records
-from services.config import to_toml
 
-from .conftest import fast_config, records
+from .conftest import fast_config, records, zenoh_colony
 
 
 def test_zenoh_records_equal_inproc_records_with_three_robots(tmp_path):
@@ -32,44 +29,16 @@ def test_zenoh_records_equal_inproc_records_with_three_robots(tmp_path):
     assert summary["runs"][0]["transport"]["dropped"] == {}
 
 
-class StatusTap:
-    """Subscribes to a colony's status records; lets a test wait for a given record."""
-
-    def __init__(self, session, colony, n_bits):
-        self.cond = threading.Condition()
-        self.seen: list[dict] = []
-        self.n_bits = n_bits
-        self.sub = session.declare_subscriber(keys.all_status(colony), self._on)
-
-    def _on(self, sample):
-        rec = wire.decode_status(sample.payload.to_bytes(), self.n_bits)
-        with self.cond:
-            self.seen.append(wire.record_to_dict(rec))
-            self.cond.notify_all()
-
-    def wait_for(self, pred, timeout=60.0) -> bool:
-        with self.cond:
-            return self.cond.wait_for(lambda: any(pred(r) for r in self.seen), timeout)
-
-
 def test_killed_robot_is_dropped_and_colony_finishes_without_losing_records(tmp_path, reaper):
     cfg = fast_config(robots=3, generations=4, seed=3, colony="killtest")
-    tmp_path.mkdir(exist_ok=True)
-    (tmp_path / "config.toml").write_text(to_toml(cfg))
-    colony = ZenohColony(cfg, tmp_path, None, None, view=None)
-    try:
-        tap = StatusTap(colony.session, "killtest", 8)
-        colony.start_run(0)
-        reaper.extend(p.pid for p in colony.procs)
+    with zenoh_colony(cfg, tmp_path, reaper) as (colony, tap, start):
+        start()
         assert tap.wait_for(lambda r: r["robot"] == 2 and r["generation"] == 0)
         victim = colony.robots[2]
         os.kill(victim.pid, signal.SIGKILL)
         victim.wait()
-        with tap.cond:
-            published_before_kill = [r for r in tap.seen if r["robot"] == 2]
+        published_before_kill = tap.snapshot(lambda r: r["robot"] == 2)
         assert colony.wait_run() == 0
-    finally:
-        colony.close()
     recs = read_records(tmp_path / "runs" / "000" / "generations.jsonl")
     summary = json.loads((tmp_path / "runs" / "000" / "summary.json").read_text())
     assert summary["end"] == "done"
@@ -117,20 +86,13 @@ def test_bad_messages_are_dropped_counted_and_change_nothing(tmp_path, reaper):
     cfg = fast_config(robots=2, generations=3, seed=9, colony="badinput")
     launch(cfg.with_run(transport="inproc"), tmp_path / "clean")
     out = tmp_path / "dirty"
-    out.mkdir()
-    (out / "config.toml").write_text(to_toml(cfg))
-    colony = ZenohColony(cfg, out, None, None, view=None)
-    try:
-        tap = StatusTap(colony.session, "badinput", 8)
-        colony.start_run(0)
-        reaper.extend(p.pid for p in colony.procs)
+    with zenoh_colony(cfg, out, reaper) as (colony, tap, start):
+        start()
         assert tap.wait_for(lambda r: r["generation"] == 0)
         for key, payload in _garbage(8) * 5:
             colony.session.put(key, payload)
         assert colony.wait_run() == 0
         assert all(p.poll() is not None and p.returncode == 0 for p in colony.procs)
-    finally:
-        colony.close()
     assert records(out / "runs" / "000" / "generations.jsonl") == records(tmp_path / "clean" / "generations.jsonl")
     dropped = json.loads((out / "runs" / "000" / "summary.json").read_text())["transport"]["dropped"]
     for kind in ("not_msgpack", "not_a_map", "bad_field", "wrong_tick", "wrong_robot", "unknown_robot",
@@ -138,4 +100,4 @@ def test_bad_messages_are_dropped_counted_and_change_nothing(tmp_path, reaper):
         assert dropped.get(kind, 0) >= 1, f"no {kind} counted: {dropped}"
     robot0_log = (out / "logs" / "robot-000-000.log").read_text()
     assert "dropped a message" in robot0_log
-    assert robot0_log.count("not_msgpack") == 1, "each kind is logged once, then only counted"
+    assert robot0_log.count("(not_msgpack)") == 1, "each kind is logged once, then only counted"

@@ -7,34 +7,25 @@ import signal
 import subprocess
 import sys
 
-from deploy.launcher import ZenohColony, launch
+from deploy.launcher import launch
 from services import bus
-from services.config import to_toml
 from services.records import read_records
 
-from .conftest import fast_config, records
-from .test_colony_zenoh import StatusTap
+from .conftest import StatusTap, fast_config, records, zenoh_colony
 
 
 def test_monitor_shows_every_robot_and_changes_no_record(tmp_path, reaper):
     cfg = fast_config(robots=3, generations=12, seed=21, colony="watched")
     launch(cfg.with_run(transport="inproc"), tmp_path / "clean")
     out = tmp_path / "watched"
-    out.mkdir()
-    (out / "config.toml").write_text(to_toml(cfg))
     ep = bus.free_endpoint()
-    colony = ZenohColony(cfg, out, ep, None, view=None)
-    try:
-        tap = StatusTap(colony.session, "watched", 8)
-        colony.start_run(0)
-        reaper.extend(p.pid for p in colony.procs)
+    with zenoh_colony(cfg, out, reaper, listen=ep) as (colony, tap, start):
+        start()
         assert tap.wait_for(lambda r: r["generation"] == 0)
         mon = subprocess.run([sys.executable, "-m", "deploy.cli", "monitor", "--connect", ep,
                               "--colony", "watched", "--seconds", "1.5"],
                              capture_output=True, text=True, timeout=60)
         assert colony.wait_run() == 0
-    finally:
-        colony.close()
     assert mon.returncode == 0, mon.stdout + mon.stderr
     assert "ticks/s" in mon.stdout
     table_rows = [line for line in mon.stdout.splitlines() if line.startswith("│")]
@@ -57,8 +48,7 @@ def test_ctrl_c_stops_every_process_and_keeps_the_records(tmp_path, reaper):
         assert tap.wait_for(lambda r: r["generation"] >= 1)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
         _, err = proc.communicate(timeout=60)
-        with tap.cond:
-            seen = [dict(r) for r in tap.seen]
+        seen = tap.snapshot()
     assert proc.returncode == 0, err
     assert b"interrupted" in err
     try:
@@ -82,22 +72,15 @@ def test_protocol_doc_reader_example_reads_a_running_colony(tmp_path, reaper):
     script.write_text(code)
     cfg = fast_config(robots=2, generations=6, seed=2, colony="docs")
     out = tmp_path / "run"
-    out.mkdir()
-    (out / "config.toml").write_text(to_toml(cfg))
     ep = bus.free_endpoint()
-    colony = ZenohColony(cfg, out, ep, None, view=None)
-    try:
-        tap = StatusTap(colony.session, "docs", 8)
+    with zenoh_colony(cfg, out, reaper, listen=ep) as (colony, _tap, start):
         env = dict(os.environ, PEGA_ENDPOINT=ep, PEGA_COLONY="docs", PEGA_RECORDS="3")
         reader = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, env=env,
                                   cwd=tmp_path)
         reaper.append(reader.pid)
-        colony.start_run(0)
-        reaper.extend(p.pid for p in colony.procs)
+        start()
         stdout, _ = reader.communicate(timeout=120)
         assert colony.wait_run() == 0
-    finally:
-        colony.close()
     import json as _json
 
     lines = [_json.loads(line) for line in stdout.splitlines()]

@@ -1,0 +1,30 @@
+"""Command-line arguments shared by the robot and world processes."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import bus, keys
+from .config import ColonyConfig, ConfigError, load
+
+
+def node_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    """A parser with the options every colony process takes: --config, --run, --connect, --colony."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("--config", required=True, help="colony config TOML (as written by pega run)")
+    p.add_argument("--run", type=int, default=0, help="run index (selects the seed stream)")
+    p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--colony", help="colony name (default: the config's)")
+    return p
+
+
+def load_node(args: argparse.Namespace, prog: str) -> tuple[ColonyConfig, str]:
+    """The config and colony name of a process; a one-line error and exit code 2 if unusable."""
+    try:
+        cfg = load(args.config)
+        bus.check_endpoint(args.connect)
+        return cfg, keys.check_colony(args.colony or cfg.run.colony)
+    except (ConfigError, ValueError) as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
