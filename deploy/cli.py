@@ -69,6 +69,8 @@ def build_parser() -> Parser:
     r.add_argument("--jobs", type=positive_int, default=1, help="parallel runs (inproc only)")
     r.add_argument("--force", action="store_true", help="overwrite an existing run directory")
     r.add_argument("--quiet", action="store_true", help="no live progress")
+    r.add_argument("--record", type=nonneg_int, metavar="K",
+                   help="record the world state every K ticks into runs/NNN/states.msgpack (for replay)")
     g = r.add_mutually_exclusive_group()
     g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")
     g.add_argument("--connect", type=endpoint, help="use an existing router instead of embedding one")
@@ -87,7 +89,8 @@ def build_parser() -> Parser:
 def _resolve_run(args) -> ColonyConfig:
     base = load(args.config) if args.config else ColonyConfig()
     return base.with_run(task=args.task, robots=args.robots, generations=args.generations,
-                         seed=args.seed, runs=args.runs, transport=args.transport, colony=args.colony)
+                         seed=args.seed, runs=args.runs, transport=args.transport, colony=args.colony,
+                         record_every=args.record)
 
 
 def cmd_run(args) -> int:

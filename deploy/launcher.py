@@ -13,15 +13,14 @@ import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict
 from multiprocessing import get_context
 from pathlib import Path
 
 from pega_core.tasks import get_task
-from services.colony import run_colony
+from services.colony import run_into
 from services.config import ColonyConfig, from_dict, to_toml
 from services.inproc import InprocTransport
-from services.records import RecordWriter, merge_runs, run_dir, write_json_atomic
+from services.records import merge_runs, run_dir, write_json_atomic
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -62,22 +61,9 @@ def run_inproc_one(cfg_toml: str, run: int, out: str, view=None) -> dict:
     import tomllib
 
     cfg = from_dict(tomllib.loads(cfg_toml))
-    d = run_dir(Path(out), run)
-    writer = RecordWriter(d / "generations.jsonl")
-
-    def write(rec):
-        writer.write(rec)
-        if view is not None:
-            view.on_record(rec)
-
-    try:
-        result = run_colony(cfg, run, InprocTransport(cfg, run), write,
-                            on_state=view.on_state if view is not None else None)
-    finally:
-        writer.close()
-    summary = asdict(result) | {"transport_name": "inproc"}
-    write_json_atomic(d / "summary.json", summary)
-    return summary
+    return run_into(cfg, run, InprocTransport(cfg, run), run_dir(Path(out), run), "inproc",
+                    on_record=view.on_record if view is not None else None,
+                    on_state=view.on_state if view is not None else None)
 
 
 class ZenohColony:

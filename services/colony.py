@@ -63,8 +63,14 @@ def run_colony(
     write: Callable[[GenerationRecord], None],
     on_state: Callable[[dict], None] | None = None,
     should_stop: Callable[[], bool] = lambda: False,
+    record_state: Callable[[dict], None] | None = None,
 ) -> ColonyResult:
-    """Run one colony to the end (every live robot done, the tick limit, or ``should_stop()``)."""
+    """Run one colony to the end (every live robot done, the tick limit, or ``should_stop()``).
+
+    ``on_state`` gets a state snapshot at most ``run.state_hz`` times per wall second (for live
+    views); ``record_state`` gets one every ``run.record_every`` ticks (deterministic, for replay).
+    """
+    record_every = cfg.run.record_every if record_state is not None else 0
     world = World(cfg.world, cfg.run.robots, world_rng(cfg.run.seed, run))
     finished: set[int] = set()
     fitness: dict[int, list[float]] = {}
@@ -87,6 +93,8 @@ def run_colony(
             end = "stopped"
             break
         senses = {i: s for i, s in world.senses().items() if i in active}
+        if record_every and world.tick % record_every == 0:
+            record_state(_state(world, run, t0, finished, transport))
         replies = transport.exchange(world.tick, senses)
         commands = {}
         for rid in sorted(replies):
@@ -129,3 +137,41 @@ def _state(world: World, run: int, t0: float, finished: set[int], transport: Tra
                 dead=sorted(set(world.robot_ids) - world.alive), done=sorted(finished),
                 counters=transport.counters())
     return snap
+
+
+def run_into(
+    cfg: ColonyConfig,
+    run: int,
+    transport: Transport,
+    out_dir,
+    transport_name: str,
+    on_record: Callable[[GenerationRecord], None] | None = None,
+    on_state: Callable[[dict], None] | None = None,
+    should_stop: Callable[[], bool] = lambda: False,
+    extra: dict | None = None,
+) -> dict:
+    """Run one colony into its run directory: generations.jsonl as it goes, states.msgpack when
+    ``run.record_every`` is set, and summary.json at the end; returns the summary."""
+    from pathlib import Path
+
+    from .records import RecordWriter, StateRecorder, write_json_atomic
+
+    out_dir = Path(out_dir)
+    writer = RecordWriter(out_dir / "generations.jsonl")
+    recorder = StateRecorder(out_dir / "states.msgpack") if cfg.run.record_every else None
+
+    def write(rec: GenerationRecord) -> None:
+        writer.write(rec)
+        if on_record is not None:
+            on_record(rec)
+
+    try:
+        result = run_colony(cfg, run, transport, write, on_state=on_state, should_stop=should_stop,
+                            record_state=recorder.write if recorder else None)
+    finally:
+        writer.close()
+        if recorder:
+            recorder.close()
+    summary = asdict(result) | {"transport_name": transport_name} | (extra or {})
+    write_json_atomic(out_dir / "summary.json", summary)
+    return summary

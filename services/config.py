@@ -38,6 +38,7 @@ class RunConfig:
     colony: str = "default"
     tick_s: float = 0.1
     state_hz: float = 30.0
+    record_every: int = 0
     join_timeout_s: float = 60.0
     max_ticks: int = 0
 
@@ -54,6 +55,8 @@ class RunConfig:
             raise ConfigError(f"run.transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
         if not self.tick_s > 0:
             raise ConfigError(f"run.tick_s must be > 0, got {self.tick_s}")
+        if self.record_every < 0:
+            raise ConfigError(f"run.record_every must be >= 0, got {self.record_every}")
         if self.max_ticks < 0:
             raise ConfigError(f"run.max_ticks must be >= 0, got {self.max_ticks}")
         try:

@@ -35,6 +35,41 @@ class RecordWriter:
         self._f.close()
 
 
+class StateRecorder:
+    """Appends state snapshots to a msgpack stream (``states.msgpack``), flushing each."""
+
+    def __init__(self, path: Path):
+        import msgpack
+
+        self._packer = msgpack.Packer(use_bin_type=True)
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(path, "wb")
+        self.count = 0
+
+    def write(self, snapshot: dict) -> None:
+        self._f.write(self._packer.pack(snapshot))
+        self._f.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        self._f.close()
+
+
+def read_states(path: Path) -> list[dict]:
+    """Every snapshot of a states.msgpack recording (a torn last one is ignored)."""
+    import msgpack
+
+    out = []
+    with open(path, "rb") as f:
+        unpacker = msgpack.Unpacker(f, raw=False)
+        try:
+            for obj in unpacker:
+                out.append(obj)
+        except (msgpack.ExtraData, ValueError, msgpack.UnpackException):
+            pass
+    return out
+
+
 def write_json_atomic(path: Path, obj) -> None:
     """Write JSON to ``path`` via a temporary file and rename."""
     path = Path(path)

@@ -10,15 +10,13 @@ import logging
 import signal
 import sys
 import threading
-from dataclasses import asdict
 from pathlib import Path
 
 from pega_core.tasks import get_task
 
 from . import bus, keys, wire
-from .colony import run_colony
+from .colony import run_into
 from .node_args import load_node, node_parser
-from .records import RecordWriter, write_json_atomic
 from .zenoh_transport import ZenohTransport
 
 log = logging.getLogger("pega.world")
@@ -43,21 +41,15 @@ def main(argv: list[str] | None = None) -> int:
             log.warning("robots %s never joined; running without them",
                         sorted(transport.expected - joined))
             transport.give_up_on(transport.expected - joined)
-        writer = RecordWriter(out / "generations.jsonl")
-        try:
-            result = run_colony(cfg, args.run, transport, writer.write,
-                                on_state=lambda snap: state_pub.put(wire.encode_state(snap)),
-                                should_stop=stop.is_set)
-        finally:
-            writer.close()
-        summary = asdict(result) | {"transport_name": "zenoh",
-                                    "never_joined": sorted(transport.expected - joined)}
-        write_json_atomic(out / "summary.json", summary)
-        end_pub.put(wire.encode_end(args.run, result.end))
+        summary = run_into(cfg, args.run, transport, out, "zenoh",
+                           on_state=lambda snap: state_pub.put(wire.encode_state(snap)),
+                           should_stop=stop.is_set,
+                           extra={"never_joined": sorted(transport.expected - joined)})
+        end_pub.put(wire.encode_end(args.run, summary["end"]))
         transport.close()
         state_pub.undeclare()
         end_pub.undeclare()
-    return 0 if result.end in ("done", "stopped") else 1
+    return 0 if summary["end"] in ("done", "stopped") else 1
 
 
 if __name__ == "__main__":

@@ -101,3 +101,20 @@ def test_bad_messages_are_dropped_counted_and_change_nothing(tmp_path, reaper):
     robot0_log = (out / "logs" / "robot-000-000.log").read_text()
     assert "dropped a message" in robot0_log
     assert robot0_log.count("(not_msgpack)") == 1, "each kind is logged once, then only counted"
+
+
+def test_recorded_states_are_the_same_on_both_transports(tmp_path):
+    from services.records import read_states
+
+    cfg = fast_config(robots=2, generations=2, seed=4, colony="rec", record_every=25)
+    launch(cfg.with_run(transport="inproc"), tmp_path / "i")
+    launch(cfg.with_run(transport="zenoh"), tmp_path / "z")
+
+    def strip(states):
+        return [{k: v for k, v in s.items() if k not in ("tps", "counters")} for s in states]
+
+    a = strip(read_states(tmp_path / "i" / "runs" / "000" / "states.msgpack"))
+    b = strip(read_states(tmp_path / "z" / "runs" / "000" / "states.msgpack"))
+    assert len(a) > 10 and a == b
+    assert all(s["tick"] % 25 == 0 for s in a)
+    assert {len(r) for s in a for r in s["robots"]} == {9}

@@ -68,7 +68,12 @@ class World:
         self.commands: dict[int, Command] = {i: Command(Action.STOP) for i in self.robot_ids}
         self.channel = Channel(cfg.bit_error_rate, rng)
         self.stats = WorldStats()
-        self._touching: dict[int, int] = {}
+        self._last_ir: dict[int, tuple[bool, bool]] = {}
+        self.arena_info = {
+            "w": cfg.arena_w, "h": cfg.arena_h, "robot_r": cfg.robot_radius, "lamp_r": cfg.lamp_radius,
+            "ir_angle_deg": cfg.ir_angle_deg, "ir_reach": cfg.ir_threshold,
+            "boxes": [[b.x, b.y, b.half] for b in self.layout.boxes],
+        }
         self.space.on_collision(ROBOT, ROBOT, begin=_on_begin, data=self.stats)
         self.space.on_collision(ROBOT, STATIC, begin=_on_begin, data=self.stats)
         a, c = math.radians(cfg.ir_angle_deg), math.radians(cfg.ir_cone_deg)
@@ -175,6 +180,7 @@ class World:
         out = {}
         for i in sorted(self.alive):
             ir_l, ir_r = self._ir(i)
+            self._last_ir[i] = (ir_l, ir_r)
             be_l, be_r = self._beacons(i)
             out[i] = Sense(self.tick, ir_l, ir_r, int(self._light_quadrant(i)), self._bumper(i),
                            be_l, be_r, self.channel.take(i), self.channel.busy(i))
@@ -225,15 +231,21 @@ class World:
         self.tick += 1
 
     def snapshot(self) -> dict:
-        """Poses, phases and live flags of all robots, for monitors and viewers."""
+        """The arena and every robot's pose, phase, liveness, IR triggers and beacon, for viewers.
+
+        robots: [id, x, y, heading, phase, alive, ir_left, ir_right, beacon];
+        links: [src, dst] for every IR frame in flight that still reaches dst.
+        """
         return {
             "tick": self.tick,
             "robots": [
-                [i, *[round(v, 4) for v in self.pose(i)], int(self.commands[i].phase), i in self.alive]
+                [i, *[round(v, 4) for v in self.pose(i)], int(self.commands[i].phase), i in self.alive,
+                 *self._last_ir.get(i, (False, False)), bool(self.commands[i].beacon)]
                 for i in self.robot_ids
             ],
             "light": list(self.light),
             "links": sorted([s, j] for s, tx in self.channel.active.items() for j in (tx.reach or ())),
+            "arena": self.arena_info,
         }
 
 
