@@ -81,6 +81,9 @@ def build_parser() -> Parser:
     m.add_argument("--robots", type=positive_int, help="colony size (default: learned from the bus)")
     m.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
 
+    from . import view_cli
+
+    view_cli.add_parsers(sub)
     sub.add_parser("robot", help="run one robot process (used by the launcher)", add_help=False)
     sub.add_parser("world", help="run the world process (used by the launcher)", add_help=False)
     return p
@@ -145,6 +148,11 @@ def main(argv: list[str] | None = None) -> int:
             from .monitor import monitor
 
             return monitor(args.connect, args.colony, args.robots, args.seconds)
+        from . import view_cli
+
+        handled = view_cli.run(args)
+        if handled is not None:
+            return handled
     except ConfigError as exc:
         print(f"pega {args.command}: error: {exc}", file=sys.stderr)
         return 2
