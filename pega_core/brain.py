@@ -54,6 +54,9 @@ class Brain:
         self._exchange_ticks = cfg.ticks(cfg.exchange_timeout_s)
         self._phase_tick = 0
         self._pending: bytes | None = None
+        self._seek_start: int | None = None
+        self._seeking_in_eval = False
+        self._resume = Phase.SEEK
         self._reset_exchange()
         self.fitness: float | None = None
 
@@ -90,7 +93,7 @@ class Brain:
                 frames.append(frame)
         record = None
         if self.phase == Phase.EVALUATE:
-            action = self._evaluate(sense)
+            action, record = self._evaluate(sense, frames)
         elif self.phase == Phase.SEEK:
             action, record = self._seek(sense, frames)
         else:
@@ -98,24 +101,51 @@ class Brain:
         tx = None
         if self._pending is not None and not sense.tx_busy:
             tx, self._pending = self._pending, None
-        beacon = self.phase in (Phase.SEEK, Phase.EXCHANGE)
-        return Command(int(action), beacon, tx, int(self.phase)), record
+        seeking = self.phase in (Phase.SEEK, Phase.EXCHANGE) or self._seeking_in_eval
+        shown = Phase.SEEK if self.phase == Phase.EVALUATE and self._seeking_in_eval else self.phase
+        return Command(int(action), seeking, tx, int(shown)), record
 
-    def _evaluate(self, sense: Sense) -> Action:
+    def _evaluate(self, sense: Sense, frames) -> tuple[Action, GenerationRecord | None]:
+        """One evaluation loop; a task whose controller chose seeking also beacons and links here."""
+        t_s = self._phase_tick * self.cfg.tick_s
+        action, seeking = self.task.eval_step(sense, self.choices, self.ctx, t_s)
+        if seeking:
+            if not self._seeking_in_eval:
+                self._next_hello = self._phase_tick + int(self.rng.integers(0, self._hello_ticks + 1))
+            if self._seek_start is None:
+                self._seek_start = sense.tick
+            link = self._first_link(frames)
+            if link is not None:
+                self._seeking_in_eval = False
+                self._link(link, sense.tick)
+                return self._exchange(sense, [link])
+            if self._phase_tick >= self._next_hello and self._pending is None:
+                self._send(protocol.hello(self.id))
+                self._next_hello = self._phase_tick + self._jitter(self._hello_ticks)
+        self._seeking_in_eval = seeking
         self.meter.count(sense)
-        action = self.task.eval_action(sense, self.choices, self.ctx)
         self._phase_tick += 1
         if self._phase_tick >= self._eval_ticks:
+            self._seeking_in_eval = False
             self.phase, self._phase_tick = Phase.SEEK, 0
             self._next_hello = int(self.rng.integers(0, self._hello_ticks + 1))
             self.ctx.cycle = 0
-        return action
+        return action, None
 
-    def _seek(self, sense: Sense, frames) -> tuple[Action, GenerationRecord | None]:
+    def _first_link(self, frames):
+        """The first frame that shows an IR link to another seeking robot, if any."""
         for f in frames:
             if f.kind == protocol.HELLO or (f.kind == protocol.DATA and f.dst == self.id):
-                self._link(f, sense.tick)
-                return self._exchange(sense, [f])
+                return f
+        return None
+
+    def _seek(self, sense: Sense, frames) -> tuple[Action, GenerationRecord | None]:
+        if self._seek_start is None:
+            self._seek_start = sense.tick
+        link = self._first_link(frames)
+        if link is not None:
+            self._link(link, sense.tick)
+            return self._exchange(sense, [link])
         self._phase_tick += 1
         if self._phase_tick >= self._seek_ticks:
             self.stats.seek_timeouts += 1
@@ -128,7 +158,8 @@ class Brain:
     def _link(self, frame, tick: int) -> None:
         """An IR link to a seeking robot is established: start exchanging with it."""
         if self.meter.seek_s is None:
-            self.meter.seek_s = self._phase_tick * self.cfg.tick_s
+            self.meter.seek_s = round((tick - self._seek_start) * self.cfg.tick_s, 9)
+        self._resume = self.phase
         self.phase = Phase.EXCHANGE
         self.partner = frame.src
         self._exchange_start = self._phase_tick
@@ -180,6 +211,9 @@ class Brain:
             return Action.STOP, self._finish(sense.tick)
         self.stats.exchanges_failed += 1
         self._reset_exchange()
+        if self._resume == Phase.EVALUATE:  # back to the evaluation the link interrupted
+            self.phase = Phase.EVALUATE
+            return Action.STOP, None
         if self._phase_tick >= self._seek_ticks:
             return Action.STOP, self._finish(sense.tick)
         self.phase = Phase.SEEK
@@ -209,6 +243,7 @@ class Brain:
         self.generation += 1
         self.current, self.choices = new, self.layout.decode(new)
         self.meter, self.fitness = Meter(), None
+        self._seek_start, self._seeking_in_eval = None, False
         self._reset_exchange()
         self._pending = None
         self._phase_tick = 0

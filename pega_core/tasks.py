@@ -66,6 +66,11 @@ class Task:
     def eval_action(self, sense: Sense, choices: tuple[int, ...], ctx: Context) -> Action:
         raise NotImplementedError
 
+    def eval_step(self, sense: Sense, choices: tuple[int, ...], ctx: Context, t_s: float) -> tuple[Action, bool]:
+        """The evaluation-phase action ``t_s`` seconds into the evaluation, and whether the robot
+        is seeking (beacon on, links accepted). Default: never seeking during evaluation."""
+        return self.eval_action(sense, choices, ctx), False
+
     def seek_action(self, sense: Sense, choices: tuple[int, ...], ctx: Context) -> Action:
         """Default: the pre-installed seeking behaviour."""
         return beacon_seek(sense, ctx.avoider, ctx.wander, ctx.rng)
