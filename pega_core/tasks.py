@@ -159,6 +159,77 @@ class Selection(Task):
         return (meter.f_p + meter.f_a) / 2.0
 
 
+MANAGED = ("phototaxis", "avoidance", "seeking")
+WINDOWS = (("w1", 60.0), ("w2", 100.0))  # first 60 s, next 100 s of an evaluation (paper fig. 15)
+PHOTO_FIELDS = ("light_front", "light_right", "light_back", "light_left")
+AVOID_FIELDS = ("ir_both", "ir_left", "ir_right", "ir_none")
+SEEK_FIELDS = ("beacon_left", "beacon_right", "beacon_both", "none_1", "none_2", "none_3", "none_4")
+# [interpretation] the fixed management strategy of triple-learn (paper §4.2 phase 2): avoid while an
+# IR sensor is triggered; otherwise phototaxis for the first 60 s and seeking for the next 100 s.
+FIXED_MANAGER = tuple(MANAGED.index("avoidance") if st != "none" else MANAGED.index(b)
+                      for _w, b in (("w1", "phototaxis"), ("w2", "seeking")) for st in SELECT_ORDER)
+
+
+def _manager_fields() -> tuple[Field, ...]:
+    return tuple(Field(f"{w}_ir_{st}", MANAGED) for w, _ in WINDOWS for st in SELECT_ORDER)
+
+
+@dataclass(frozen=True, slots=True)
+class Managed(Task):
+    """§4.2 and beyond: a behaviour manager (IR state x time window -> phototaxis / avoidance /
+    seeking) over three competences; either part is learned (in the string) or pre-supplied.
+
+    String layout: the 8 manager fields (if learned), then the competences (if learned):
+    phototaxis (4 fields), avoidance (4), seeking (7), each as in its own experiment.
+    Seeking, when selected, turns the beacon on and accepts IR links: a link ends the evaluation
+    and starts the exchange. Fitness: the mean of F_P, F_A and F_RS (PEGA-SPEC §5).
+    """
+
+    learn_manager: bool = True
+    learn_competences: bool = False
+
+    def _split(self, choices):
+        manager = choices[:8] if self.learn_manager else FIXED_MANAGER
+        rest = choices[8:] if self.learn_manager else choices
+        return manager, rest
+
+    def eval_action(self, sense, choices, ctx):
+        return self.eval_step(sense, choices, ctx, 0.0)[0]
+
+    def eval_step(self, sense, choices, ctx, t_s):
+        manager, comp = self._split(choices)
+        window = 0 if t_s < WINDOWS[0][1] else 1
+        state = ir_state(sense.ir_left, sense.ir_right)
+        behaviour = MANAGED[manager[4 * window + SELECT_ORDER.index(state)]]
+        if behaviour == "phototaxis":
+            if self.learn_competences:
+                return Action(comp[:4][sense.light]), False
+            return GOOD_PHOTOTAXIS[sense.light], False
+        if behaviour == "avoidance":
+            if self.learn_competences:
+                return Action(comp[4:8][AVOID_ORDER.index(state)]), False
+            return avoid_or(ctx.avoider, sense, lambda: Action.FORWARD), False
+        if self.learn_competences:
+            return Seeking._learned_seek(sense, comp[8:15], ctx), True
+        return beacon_seek(sense, ctx.avoider, ctx.wander, ctx.rng), True
+
+    def seek_action(self, sense, choices, ctx):
+        """After the 160 s evaluation: a fixed (pre-installed) seek, as in the paper."""
+        return beacon_seek(sense, ctx.avoider, ctx.wander, ctx.rng)
+
+    def fitness(self, meter):
+        return (meter.f_p + meter.f_a + meter.f_rs) / 3.0
+
+
+def _managed(name: str, learn_manager: bool, learn_competences: bool) -> Managed:
+    fields: tuple[Field, ...] = _manager_fields() if learn_manager else ()
+    if learn_competences:
+        fields += _motor_fields(tuple(f"photo_{n}" for n in PHOTO_FIELDS))
+        fields += _motor_fields(tuple(f"avoid_{n}" for n in AVOID_FIELDS))
+        fields += _motor_fields(tuple(f"seek_{n}" for n in SEEK_FIELDS))
+    return Managed(name, Layout(fields), learn_manager, learn_competences)
+
+
 TASKS: dict[str, Task] = {
     "phototaxis": Phototaxis(
         "phototaxis", Layout(_motor_fields(("light_front", "light_right", "light_back", "light_left")))
@@ -175,6 +246,9 @@ TASKS: dict[str, Task] = {
         "selection",
         Layout(tuple(Field(f"ir_{s}", BEHAVIOURS) for s in SELECT_ORDER)),
     ),
+    "triple-manage": _managed("triple-manage", learn_manager=True, learn_competences=False),
+    "triple-learn": _managed("triple-learn", learn_manager=False, learn_competences=True),
+    "learn-all": _managed("learn-all", learn_manager=True, learn_competences=True),
 }
 
 

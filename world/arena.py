@@ -33,28 +33,60 @@ def _clear(x: float, y: float, r: float, boxes, points, min_d: float) -> bool:
     return all((x - px) ** 2 + (y - py) ** 2 >= min_d**2 for px, py in points)
 
 
-def draw_layout(cfg: WorldConfig, n_robots: int, rng: np.random.Generator) -> Layout:
-    """Place obstacles, the light and the robots without overlaps; raise ValueError if they cannot fit."""
-    margin = cfg.robot_radius * 2
-    boxes: list[Box] = []
+def _random_boxes(cfg: WorldConfig, rng: np.random.Generator, count: int,
+                  keep_out: list[tuple[float, float, float]], existing: list[Box] = ()) -> list[Box]:
+    """``count`` boxes at random, 0.3 m apart, none within a keep-out circle."""
     half = cfg.obstacle_size / 2
-    for _ in range(cfg.obstacles):
+    boxes = list(existing)
+    for _ in range(count):
         for _attempt in range(200):
             x = rng.uniform(half + 0.3, cfg.arena_w - half - 0.3)
             y = rng.uniform(half + 0.3, cfg.arena_h - half - 0.3)
             if all(abs(x - b.x) > b.half + half + 0.3 or abs(y - b.y) > b.half + half + 0.3
-                   for b in boxes):
+                   for b in boxes) and all((x - kx) ** 2 + (y - ky) ** 2 > (kr + half) ** 2
+                                           for kx, ky, kr in keep_out):
                 boxes.append(Box(float(x), float(y), half))
                 break
         else:
             raise ValueError(f"cannot place {cfg.obstacles} obstacles of {cfg.obstacle_size} m "
                              f"in a {cfg.arena_w}x{cfg.arena_h} m arena")
+    return boxes[len(existing):]
+
+
+def _lamp(cfg: WorldConfig, rng: np.random.Generator, boxes: list[Box]) -> tuple[float, float]:
+    margin = cfg.ring_radius + cfg.obstacle_size if cfg.arena == "cluttered" else 0.3
+    margin = min(margin, min(cfg.arena_w, cfg.arena_h) / 2 - 0.05)
     for _attempt in range(1000):
-        lx, ly = rng.uniform(0.3, cfg.arena_w - 0.3), rng.uniform(0.3, cfg.arena_h - 0.3)
+        lx, ly = rng.uniform(margin, cfg.arena_w - margin), rng.uniform(margin, cfg.arena_h - margin)
         if _clear(lx, ly, cfg.lamp_radius + 0.1, boxes, [], 0):
-            break
-    else:
-        raise ValueError(f"cannot place the lamp in a {cfg.arena_w}x{cfg.arena_h} m arena")
+            return float(lx), float(ly)
+    raise ValueError(f"cannot place the lamp in a {cfg.arena_w}x{cfg.arena_h} m arena")
+
+
+def _ring(cfg: WorldConfig, lx: float, ly: float, half: float) -> list[Box]:
+    """Four boxes around the lamp (diagonals), so a robot heading for the light meets them."""
+    d = cfg.ring_radius / np.sqrt(2)
+    return [Box(float(lx + sx * d), float(ly + sy * d), half) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+
+
+def draw_layout(cfg: WorldConfig, n_robots: int, rng: np.random.Generator) -> Layout:
+    """Place obstacles, the light and the robots without overlaps; raise ValueError if they cannot fit.
+
+    ``cfg.arena``: "random" (boxes anywhere), "open" (no box within ``open_radius`` of the lamp:
+    heading for the light also keeps a robot clear of obstacles, like the paper's arena), or
+    "cluttered" (four boxes ring the lamp at ``ring_radius``: obstacles stand between the robots
+    and the light).
+    """
+    margin = cfg.robot_radius * 2
+    half = cfg.obstacle_size / 2
+    if cfg.arena == "random":  # boxes anywhere, then the lamp
+        boxes = _random_boxes(cfg, rng, cfg.obstacles, [])
+        lx, ly = _lamp(cfg, rng, boxes)
+    else:  # the lamp first, then boxes kept away from it ("open") or ringed around it ("cluttered")
+        lx, ly = _lamp(cfg, rng, [])
+        ring = _ring(cfg, lx, ly, half) if cfg.arena == "cluttered" else []
+        keep_out = [] if cfg.arena == "cluttered" else [(lx, ly, cfg.open_radius)]
+        boxes = ring + _random_boxes(cfg, rng, max(0, cfg.obstacles - len(ring)), keep_out, ring)
     points: list[tuple[float, float]] = [(float(lx), float(ly))]
     starts = []
     for _ in range(n_robots):

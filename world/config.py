@@ -6,12 +6,18 @@ import math
 from dataclasses import dataclass
 
 
+ARENAS = ("random", "open", "cluttered")
+
+
 @dataclass(frozen=True, slots=True)
 class WorldConfig:
     """Everything the world simulation needs; lengths in metres, angles in degrees."""
 
     arena_w: float = 3.0
     arena_h: float = 3.0
+    arena: str = "random"
+    open_radius: float = 0.8
+    ring_radius: float = 0.55
     obstacles: int = 3
     obstacle_size: float = 0.3
     lamp_radius: float = 0.15
@@ -48,6 +54,8 @@ class WorldConfig:
         for name in ("substeps", "bits_per_byte", "max_frame_bytes"):
             if getattr(self, name) < 1:
                 raise ValueError(f"world.{name} must be >= 1, got {getattr(self, name)!r}")
+        if self.arena not in ARENAS:
+            raise ValueError(f"world.arena must be one of {', '.join(ARENAS)}, got {self.arena!r}")
         if self.obstacles < 0:
             raise ValueError(f"world.obstacles must be >= 0, got {self.obstacles!r}")
         if not 0.0 <= self.bit_error_rate <= 1.0:
