@@ -51,6 +51,26 @@ def colony_name(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _common_run_options(p, runs_default="1") -> None:
+    p.add_argument("--robots", type=positive_int, help="colony size (default 2)")
+    p.add_argument("--generations", type=positive_int, help="generations per robot (default 30)")
+    p.add_argument("--seed", type=nonneg_int, help="seed of the first run (default 1)")
+    p.add_argument("--runs", type=positive_int,
+                   help=f"independent runs (default {runs_default or 'the experiment file: 10'})")
+    p.add_argument("--out", type=Path, help="run directory (default runs/<name>-s<seed>)")
+    p.add_argument("--transport", choices=("zenoh", "inproc"), help="default zenoh")
+    p.add_argument("--colony", type=colony_name, help="colony name: keys live under pega/<colony>/")
+    p.add_argument("--jobs", type=positive_int, default=1,
+                   help="runs at once (inproc: worker processes; zenoh: colonies <colony>.<k> on one router)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing run directory")
+    p.add_argument("--quiet", action="store_true", help="no live progress")
+    p.add_argument("--record", type=nonneg_int, metavar="K",
+                   help="record the world state every K ticks into runs/NNN/states.msgpack (for replay)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")
+    g.add_argument("--connect", type=endpoint, help="use an existing router instead of embedding one")
+
+
 def build_parser() -> Parser:
     p = Parser(prog="pega", description="Physically Embedded Genetic Algorithm: robot colonies over Zenoh.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -59,21 +79,27 @@ def build_parser() -> Parser:
                        description="Run a colony and write DIR/generations.jsonl, config.toml, summary.json.")
     r.add_argument("--config", type=Path, help="a colony TOML file (command-line values override it)")
     r.add_argument("--task", help="task to learn (default phototaxis)")
-    r.add_argument("--robots", type=positive_int, help="colony size (default 2)")
-    r.add_argument("--generations", type=positive_int, help="generations per robot (default 30)")
-    r.add_argument("--seed", type=nonneg_int, help="seed of the first run (default 1)")
-    r.add_argument("--runs", type=positive_int, help="independent runs (default 1)")
-    r.add_argument("--out", type=Path, help="run directory (default runs/<task>-<robots>r-s<seed>)")
-    r.add_argument("--transport", choices=("zenoh", "inproc"), help="default zenoh")
-    r.add_argument("--colony", type=colony_name, help="colony name: keys live under pega/<colony>/")
-    r.add_argument("--jobs", type=positive_int, default=1, help="parallel runs (inproc only)")
-    r.add_argument("--force", action="store_true", help="overwrite an existing run directory")
-    r.add_argument("--quiet", action="store_true", help="no live progress")
-    r.add_argument("--record", type=nonneg_int, metavar="K",
-                   help="record the world state every K ticks into runs/NNN/states.msgpack (for replay)")
-    g = r.add_mutually_exclusive_group()
-    g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")
-    g.add_argument("--connect", type=endpoint, help="use an existing router instead of embedding one")
+    _common_run_options(r)
+
+    from .experiments import ALL, EXPERIMENTS
+
+    e = sub.add_parser("experiment", help="run one of the paper's experiments (experiments/NAME.toml) and report it",
+                       description="Run an experiment of the paper (or learn-all) and write its report.")
+    e.add_argument("name", choices=ALL, metavar="NAME", help="one of: " + ", ".join(ALL))
+    _common_run_options(e, runs_default=None)
+
+    rep = sub.add_parser("report", help="figures, tables and statistics of a run directory")
+    rep.add_argument("dir", type=Path)
+
+    rp = sub.add_parser("reproduce", help="run all six paper experiments + learn-all and write the full report")
+    rp.add_argument("--out", type=Path, required=True)
+    rp.add_argument("--jobs", type=positive_int, default=2, help="runs at once (default 2: both cores)")
+    rp.add_argument("--transport", choices=("zenoh", "inproc"), default="inproc")
+    rp.add_argument("--runs", type=positive_int, help="runs per experiment (default 10)")
+    rp.add_argument("--generations", type=positive_int, help="generations (default 30)")
+    rp.add_argument("--only", help=f"comma-separated subset of: {', '.join(EXPERIMENTS)}")
+    rp.add_argument("--force", action="store_true", help="redo experiments already in --out")
+    rp.add_argument("--quiet", action="store_true")
 
     m = sub.add_parser("monitor", help="watch a running colony (subscribes only)")
     m.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447")
@@ -89,45 +115,97 @@ def build_parser() -> Parser:
     return p
 
 
-def _resolve_run(args) -> ColonyConfig:
-    base = load(args.config) if args.config else ColonyConfig()
-    return base.with_run(task=args.task, robots=args.robots, generations=args.generations,
-                         seed=args.seed, runs=args.runs, transport=args.transport, colony=args.colony,
-                         record_every=args.record)
+def _resolve_run(args, base: ColonyConfig | None = None) -> ColonyConfig:
+    if base is None:
+        base = load(args.config) if getattr(args, "config", None) else ColonyConfig()
+    return base.with_run(task=getattr(args, "task", None), robots=args.robots, generations=args.generations,
+                         seed=args.seed, runs=args.runs, transport=args.transport,
+                         colony=getattr(args, "colony", None), record_every=getattr(args, "record", None))
+
+
+def _check_out(out: Path, force: bool) -> None:
+    if (out / "generations.jsonl").exists() and not force:
+        raise ConfigError(f"{out} already holds a run; pass --force to overwrite or choose another --out")
+
+
+def run_with_progress(cfg: ColonyConfig, out: Path, args, console) -> tuple[dict, bool]:
+    """Launch ``cfg`` into ``out`` with live progress; (merged summary, interrupted?)."""
+    from .launcher import launch
+    from .progress import ColonyView
+
+    view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task,
+                      table=args.jobs == 1)
+    live = None if args.quiet else view.live(console)
+    try:
+        if live:
+            live.start()
+        return launch(cfg, out, listen=getattr(args, "listen", None), connect=getattr(args, "connect", None),
+                      jobs=args.jobs, view=view), False
+    except KeyboardInterrupt:
+        return json.loads((out / "summary.json").read_text()), True
+    finally:
+        if live:
+            live.stop()
 
 
 def cmd_run(args) -> int:
     from rich.console import Console
 
-    from .launcher import launch
-    from .progress import ColonyView
     from .report_table import print_summary
 
     console = Console(stderr=True)
     cfg = _resolve_run(args)
-    if args.jobs > 1 and cfg.run.transport != "inproc":
-        raise ConfigError("--jobs > 1 needs --transport inproc (zenoh runs share one bus)")
     out = args.out or Path("runs") / f"{cfg.run.task}-{cfg.run.robots}r-s{cfg.run.seed}"
-    if (out / "generations.jsonl").exists() and not args.force:
-        raise ConfigError(f"{out} already holds a run; pass --force to overwrite or choose another --out")
-    view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task)
-    live = None if args.quiet else view.live(console)
-    interrupted = False
-    try:
-        if live:
-            live.start()
-        summary = launch(cfg, out, listen=args.listen, connect=args.connect, jobs=args.jobs, view=view)
-    except KeyboardInterrupt:
-        interrupted = True
-        summary = json.loads((out / "summary.json").read_text())
-    finally:
-        if live:
-            live.stop()
+    _check_out(out, args.force)
+    summary, interrupted = run_with_progress(cfg, out, args, console)
     print_summary(summary, out, console)
     if interrupted:
         console.print(f"[yellow]interrupted[/]: every process stopped; the records so far are in {out}")
         return 0
     return 1 if summary.get("failed_runs") else 0
+
+
+def cmd_experiment(args) -> int:
+    from rich.console import Console
+
+    from analysis.report import write_report
+
+    from .experiments import experiment_config
+    from .report_table import print_summary
+
+    console = Console(stderr=True)
+    cfg = _resolve_run(args, experiment_config(args.name))
+    out = args.out or Path("runs") / f"{args.name}-s{cfg.run.seed}"
+    _check_out(out, args.force)
+    summary, interrupted = run_with_progress(cfg, out, args, console)
+    print_summary(summary, out, console)
+    if interrupted:
+        console.print(f"[yellow]interrupted[/]: the records so far are in {out}; no report written")
+        return 0
+    write_report(out, title=args.name)
+    console.print(f"report: {out / 'report' / 'summary.md'}")
+    return 1 if summary.get("failed_runs") else 0
+
+
+def cmd_report(args) -> int:
+    from analysis.report import write_report
+
+    try:
+        s = write_report(args.dir)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    print((Path(args.dir) / "report" / "summary.md").read_text())
+    print(f"figures and tables in {Path(args.dir) / 'report'}")
+    return 0 if s else 1
+
+
+def cmd_reproduce(args) -> int:
+    from rich.console import Console
+
+    from .experiments import reproduce
+
+    console = Console(stderr=True)
+    return reproduce(args, console)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,6 +222,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return cmd_run(args)
+        if args.command == "experiment":
+            return cmd_experiment(args)
+        if args.command == "report":
+            return cmd_report(args)
+        if args.command == "reproduce":
+            return cmd_reproduce(args)
         if args.command == "monitor":
             from .monitor import monitor
 

@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
@@ -67,15 +68,20 @@ def run_inproc_one(cfg_toml: str, run: int, out: str, view=None) -> dict:
 
 
 class ZenohColony:
-    """The processes of one colony on a Zenoh bus (router embedded here unless ``connect``)."""
+    """The processes of a colony on a Zenoh bus (router embedded here unless ``connect``).
 
-    def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view):
+    With ``lanes`` > 1, that many runs go on at once, each under its own colony name
+    ``<colony>.<lane>`` (records do not depend on the name).
+    """
+
+    def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view,
+                 lanes: int = 1):
         from services import bus, keys, wire
 
-        self.cfg, self.out, self.view = cfg, out, view
+        self.cfg, self.out, self.view, self.lanes = cfg, out, view, lanes
         self.endpoint = connect or listen or bus.free_endpoint()
         self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint)
-        colony, n_bits = cfg.run.colony, get_task(cfg.run.task).layout.n_bits
+        n_bits = get_task(cfg.run.task).layout.n_bits
 
         def on_status(sample):
             try:
@@ -91,31 +97,43 @@ class ZenohColony:
 
         self.subs = []
         if view is not None:
-            self.subs = [self.session.declare_subscriber(keys.all_status(colony), on_status),
-                         self.session.declare_subscriber(keys.state(colony), on_state)]
+            for lane in range(lanes):
+                name = self.lane_name(lane)
+                self.subs += [self.session.declare_subscriber(keys.all_status(name), on_status),
+                              self.session.declare_subscriber(keys.state(name), on_state)]
+        self.running: dict[int, tuple[subprocess.Popen, list[subprocess.Popen]]] = {}
         self.procs: list[subprocess.Popen] = []
+        self._lock = threading.Lock()
 
-    def start_run(self, run: int) -> None:
+    def lane_name(self, lane: int) -> str:
+        return self.cfg.run.colony if self.lanes == 1 else f"{self.cfg.run.colony}.{lane}"
+
+    def start_run(self, run: int, lane: int = 0) -> None:
+        """Start run ``run``'s world and robot processes on ``lane``."""
         cfg_path = str(self.out / "config.toml")
-        common = ["--config", cfg_path, "--run", str(run), "--connect", self.endpoint]
+        common = ["--config", cfg_path, "--run", str(run), "--connect", self.endpoint,
+                  "--colony", self.lane_name(lane)]
         logs = self.out / "logs"
-        self.world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run))],
-                           logs / f"world-{run:03d}.log")
-        self.robots = [spawn("services.robot_node", [*common, "--id", str(i)],
-                             logs / f"robot-{i:03d}-{run:03d}.log")
-                       for i in range(self.cfg.run.robots)]
-        self.procs = [self.world, *self.robots]
+        world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run))],
+                      logs / f"world-{run:03d}.log")
+        robots = [spawn("services.robot_node", [*common, "--id", str(i)], logs / f"robot-{i:03d}-{run:03d}.log")
+                  for i in range(self.cfg.run.robots)]
+        with self._lock:
+            self.running[lane] = (world, robots)
+            self.world, self.robots = world, robots
+            self.procs = [p for w, rs in self.running.values() for p in (w, *rs)]
 
-    def wait_run(self) -> int:
-        """Wait for the world to finish, then for the robots to leave; the world's exit code."""
-        rc = self.world.wait()
+    def wait_run(self, lane: int = 0) -> int:
+        """Wait for the lane's world to finish, then for its robots to leave; the world's exit code."""
+        world, robots = self.running[lane]
+        rc = world.wait()
         deadline = time.monotonic() + 10.0
-        for p in self.robots:
+        for p in robots:
             try:
                 p.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 pass
-        stop_all(self.robots, grace_s=2.0)
+        stop_all(robots, grace_s=2.0)
         return rc
 
     def close(self) -> None:
@@ -148,14 +166,24 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
                     view.set_run(r)
                 run_inproc_one(to_toml(cfg), r, str(out), view)
         else:
-            colony = ZenohColony(cfg, out, listen, connect, view)
-            try:
-                for r in range(runs):
-                    if view is not None:
+            lanes = max(1, min(jobs, runs))
+            colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes)
+
+            def lane_worker(lane: int) -> None:
+                for r in range(lane, runs, lanes):
+                    if view is not None and lanes == 1:
                         view.set_run(r)
-                    colony.start_run(r)
-                    if colony.wait_run() != 0:
+                    colony.start_run(r, lane)
+                    if colony.wait_run(lane) != 0:
                         failed.append(r)
+
+            workers = [threading.Thread(target=lane_worker, args=(k,), daemon=True) for k in range(lanes)]
+            try:
+                for w in workers:
+                    w.start()
+                for w in workers:
+                    while w.is_alive():
+                        w.join(0.2)
             finally:
                 colony.close()
     finally:

@@ -15,8 +15,10 @@ from pega_core.interface import PHASE_NAMES, GenerationRecord
 class ColonyView:
     """Aggregates status records and world state (from any thread) and renders them."""
 
-    def __init__(self, robots: int, generations: int, runs: int = 1, title: str = "colony"):
+    def __init__(self, robots: int, generations: int, runs: int = 1, title: str = "colony",
+                 table: bool = True):
         self.robots, self.generations, self.runs = robots, generations, runs
+        self.show_table = table and robots <= 32
         self.lock = threading.Lock()
         self.last: dict[int, GenerationRecord] = {}
         self.state: dict = {}
@@ -67,7 +69,7 @@ class ColonyView:
         return t
 
     def renderable(self):
-        return Group(self.progress, self.table()) if self.robots <= 32 else self.progress
+        return Group(self.progress, self.table()) if self.show_table else self.progress
 
     def live(self, console=None) -> Live:
         return Live(get_renderable=self.renderable, console=console, refresh_per_second=4,

@@ -1,14 +1,130 @@
-"""CLI entry points of the arena view: `pega view` and `pega replay` (see deploy/view.py)."""
+"""CLI entry points of the arena view: `pega view` and `pega replay` (see deploy/view.py).
+
+pygame is imported only when one of these commands runs, so the rest of the CLI stays light.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from .cli import colony_name, endpoint, nonneg_int
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _nonneg_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return value
+
+
+def _size(text: str) -> tuple[int, int]:
+    w, sep, h = text.lower().partition("x")
+    if sep and w.isdigit() and h.isdigit() and 320 <= int(w) <= 8192 and 200 <= int(h) <= 8192:
+        return int(w), int(h)
+    raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (at least 320x200), got {text!r}")
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Add the view's subcommands to the `pega` parser."""
+    v = sub.add_parser("view", help="a window on a running colony: arena, robots, fitness (subscribes only)",
+                       description="Open the arena view on a running colony. It only subscribes to "
+                                   "pega/<colony>/world/state, robot/*/status and world/end.")
+    v.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447",
+                   help="the colony's router (default tcp/127.0.0.1:7447)")
+    v.add_argument("--colony", type=colony_name, default="default", help="colony name (default 'default')")
+    v.add_argument("--size", type=_size, default=(1100, 700), metavar="WxH", help="window size (default 1100x700)")
+    v.add_argument("--fps", type=_positive_float, default=30.0, help="frame rate cap (default 30)")
+    v.add_argument("--seconds", type=_positive_float, help="close after this many seconds (default: until q)")
+
+    r = sub.add_parser("replay", help="play a recorded run (pega run --record K), or render it to GIF/PNG",
+                       description="Play DIR's recorded state stream in the arena view, or render it "
+                                   "headless (--gif / --png-dir; no screen needed).")
+    r.add_argument("dir", type=Path, metavar="DIR", help="a run directory (DIR/runs/NNN/states.msgpack)")
+    r.add_argument("--run", type=nonneg_int, default=0, help="which run (default 0)")
+    r.add_argument("--speed", type=_positive_float,
+                   help="simulated seconds per wall second (window, default 10); with --gif/--png-dir: "
+                        "simulated seconds per second of output, one frame per SPEED/FPS s "
+                        "(default: every recorded state)")
+    out = r.add_mutually_exclusive_group()
+    out.add_argument("--gif", type=Path, metavar="OUT.gif", help="render headless into an animated GIF")
+    out.add_argument("--png-dir", type=Path, metavar="D", help="render headless into D/frame-NNNNN.png")
+    r.add_argument("--from", dest="t_from", type=_nonneg_float, metavar="T", help="start at simulated second T")
+    r.add_argument("--to", dest="t_to", type=_nonneg_float, metavar="T", help="stop at simulated second T")
+    r.add_argument("--fps", type=_positive_float, help="frames per second (GIF default 10, window 30)")
+    r.add_argument("--size", type=_size, metavar="WxH",
+                   help="frame size (window default 1100x700, export default 800x500)")
+    r.add_argument("--no-panel", action="store_true", help="arena only, no side panel")
+    r.add_argument("--seconds", type=_positive_float, help="close the window after this many seconds")
+
+
+def _fail(command: str, message: str) -> int:
+    import sys
+
+    print(f"pega {command}: error: {message}", file=sys.stderr)
+    return 2
 
 
 def run(args: argparse.Namespace) -> int | None:
     """Run a view subcommand, or return None when ``args`` is not one of them."""
+    if args.command == "view":
+        from . import view
+
+        try:
+            return view.run_live(args.connect, args.colony, size=args.size, fps=args.fps, seconds=args.seconds)
+        except view.WindowError as exc:
+            return _fail("view", str(exc)) - 1
+    if args.command == "replay":
+        return _replay(args)
     return None
+
+
+def _replay(args: argparse.Namespace) -> int:
+    if args.t_from is not None and args.t_to is not None and args.t_from > args.t_to:
+        return _fail("replay", f"--from {args.t_from:g} is after --to {args.t_to:g}")
+    headless = args.gif is not None or args.png_dir is not None
+    if args.gif is not None and args.gif.suffix.lower() != ".gif":
+        return _fail("replay", f"--gif {args.gif} must end in .gif")
+    if headless:
+        from . import view
+
+        view.headless()  # before pygame touches the display
+    else:
+        from . import view
+    try:
+        rec = view.Recording.load(args.dir, args.run)
+    except view.RecordingError as exc:
+        return _fail("replay", str(exc))
+    if args.t_from is not None and args.t_from > rec.t_end:
+        return _fail("replay", f"--from {args.t_from:g} is after the recording's end ({rec.t_end:g} s)")
+    options = view.ViewOptions(title=f"pega  {args.dir.name}  run {args.run}", panel_w=0 if args.no_panel else 300)
+    if headless:
+        fps = args.fps or 10.0
+        step = args.speed / fps if args.speed else None
+        indices = rec.frames(args.t_from, args.t_to, step)
+        if not indices:
+            return _fail("replay", "no recorded state between --from and --to")
+        n = view.export(rec, indices, size=args.size or (800, 500), gif=args.gif, png_dir=args.png_dir,
+                        fps=fps, options=options)
+        where = args.gif if args.gif is not None else args.png_dir
+        print(f"wrote {n} frames ({rec.times[indices[0]]:g}-{rec.times[indices[-1]]:g} s simulated) to {where}")
+        return 0
+    try:
+        return view.run_replay(rec, speed=args.speed or 10.0, size=args.size or (1100, 700),
+                               fps=args.fps or 30.0, seconds=args.seconds, t_from=args.t_from,
+                               t_to=args.t_to, options=options)
+    except view.WindowError as exc:
+        return _fail("replay", str(exc)) - 1

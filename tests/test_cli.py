@@ -25,7 +25,6 @@ def pega(*args, cwd=None, timeout=120):
     (["run", "--colony", "a/b*"], "--colony"),
     (["run", "--task", "juggling"], "juggling"),
     (["run", "--config", "/nonexistent/x.toml"], "/nonexistent/x.toml"),
-    (["run", "--jobs", "2", "--transport", "zenoh"], "--jobs"),
     (["frobnicate"], "frobnicate"),
 ])
 def test_bad_arguments_exit_2_with_one_line_naming_them(args, names, tmp_path):

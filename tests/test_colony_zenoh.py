@@ -118,3 +118,11 @@ def test_recorded_states_are_the_same_on_both_transports(tmp_path):
     assert len(a) > 10 and a == b
     assert all(s["tick"] % 25 == 0 for s in a)
     assert {len(r) for s in a for r in s["robots"]} == {9}
+
+
+def test_parallel_zenoh_runs_give_the_records_of_serial_inproc_runs(tmp_path):
+    cfg = fast_config(robots=2, generations=2, seed=13, runs=3, colony="lanes")
+    launch(cfg.with_run(transport="inproc"), tmp_path / "serial")
+    summary = launch(cfg.with_run(transport="zenoh"), tmp_path / "lanes", jobs=2)
+    assert summary["failed_runs"] == []
+    assert records(tmp_path / "lanes" / "generations.jsonl") == records(tmp_path / "serial" / "generations.jsonl")

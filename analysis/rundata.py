@@ -1,0 +1,76 @@
+"""Loading a run directory (config.toml, generations.jsonl, summary.json) into arrays."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pega_core.genome import str_to_bits
+from pega_core.tasks import Task, get_task
+from services.config import ColonyConfig, load
+from services.records import read_records
+
+
+@dataclass
+class RunData:
+    """One run directory: its configuration, records and the per-run fitness matrix."""
+
+    path: Path
+    cfg: ColonyConfig
+    records: list[dict]
+    summary: dict
+
+    @property
+    def task(self) -> Task:
+        return get_task(self.cfg.run.task)
+
+    @property
+    def runs(self) -> list[int]:
+        return sorted({r["run"] for r in self.records})
+
+    @property
+    def generations(self) -> int:
+        return 1 + max((r["generation"] for r in self.records), default=-1)
+
+    def fitness(self, key: str = "fitness") -> np.ndarray:
+        """runs x generations: mean over the robots of each run (NaN where no record)."""
+        out = np.full((len(self.runs), self.generations), np.nan)
+        index = {run: k for k, run in enumerate(self.runs)}
+        sums: dict[tuple[int, int], list[float]] = {}
+        for r in self.records:
+            sums.setdefault((index[r["run"]], r["generation"]), []).append(r[key])
+        for (k, g), values in sums.items():
+            out[k, g] = float(np.mean(values))
+        return out
+
+    def final_best(self) -> list[np.ndarray]:
+        """Each robot's best string at its last recorded generation."""
+        last: dict[tuple[int, int], dict] = {}
+        for r in self.records:
+            key = (r["run"], r["robot"])
+            if key not in last or r["generation"] > last[key]["generation"]:
+                last[key] = r
+        return [str_to_bits(last[k]["best_bits"]) for k in sorted(last)]
+
+    def sim_minutes(self) -> np.ndarray:
+        """Simulated minutes each run took (its last record's t_sim)."""
+        ends: dict[int, float] = {}
+        for r in self.records:
+            ends[r["run"]] = max(ends.get(r["run"], 0.0), r["t_sim"])
+        return np.array([ends[k] / 60.0 for k in sorted(ends)])
+
+
+def load_run(path: str | Path) -> RunData:
+    """Read a run directory written by `pega run` / `pega experiment`; ValueError if it is not one."""
+    path = Path(path)
+    for name in ("config.toml", "generations.jsonl"):
+        if not (path / name).exists():
+            raise ValueError(f"{path} is not a run directory (no {name})")
+    summary = json.loads((path / "summary.json").read_text()) if (path / "summary.json").exists() else {}
+    records = read_records(path / "generations.jsonl")
+    if not records:
+        raise ValueError(f"{path}/generations.jsonl holds no records")
+    return RunData(path, load(path / "config.toml"), records, summary)

@@ -1,0 +1,86 @@
+"""The paper's experiments as TOML files under experiments/, and `pega reproduce`."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from services.config import ColonyConfig, ConfigError, load
+
+EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
+PAPER = ("phototaxis", "avoidance", "seeking", "selection", "triple-manage", "triple-learn")
+EXPERIMENTS = (*PAPER, "learn-all", "selection-cluttered")
+ALL = EXPERIMENTS
+PAPER_FIGURES = {
+    "phototaxis": "figs 3-4, table 1", "avoidance": "figs 6-7, table 2", "seeking": "figs 9-10",
+    "selection": "figs 12-13, table 3", "triple-manage": "figs 16-17", "triple-learn": "figs 18-19",
+    "learn-all": "beyond the paper (§5.5)", "selection-cluttered": "beyond the paper (§4.1's 'obvious future experiment')",
+}
+
+
+def experiment_config(name: str) -> ColonyConfig:
+    """The configuration in experiments/<name>.toml."""
+    path = EXPERIMENT_DIR / f"{name}.toml"
+    if not path.exists():
+        raise ConfigError(f"no experiment {name!r} (no {path}); known: {', '.join(ALL)}")
+    return load(path)
+
+
+def reproduce(args, console) -> int:
+    """Run every experiment into <out>/<name> (skipping finished ones), report each, write <out>/README.md."""
+    from analysis.report import write_report
+
+    from .cli import run_with_progress
+
+    names = EXPERIMENTS if not args.only else tuple(n.strip() for n in args.only.split(","))
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        raise ConfigError(f"--only: unknown experiment(s) {', '.join(unknown)}; known: {', '.join(EXPERIMENTS)}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    times_path = args.out / "reproduce.json"
+    times = json.loads(times_path.read_text()) if times_path.exists() else {}
+    t_all = time.perf_counter()
+    for name in names:
+        out = args.out / name
+        if (out / "report" / "summary.json").exists() and not args.force:
+            console.print(f"{name}: already done in {out} (--force to redo)")
+            continue
+        cfg = experiment_config(name).with_run(runs=args.runs, generations=args.generations,
+                                               transport=args.transport, colony=f"reproduce-{name}")
+        t0 = time.perf_counter()
+        args.robots = None
+        summary, interrupted = run_with_progress(cfg, out, args, console)
+        if interrupted:
+            console.print(f"[yellow]interrupted[/] during {name}; run again to resume")
+            return 0
+        write_report(out, title=name)
+        times[name] = {"wall_s": round(time.perf_counter() - t0, 1), "transport": args.transport,
+                       "jobs": args.jobs, "runs": cfg.run.runs, "generations": cfg.run.generations}
+        times_path.write_text(json.dumps(times, indent=2) + "\n")
+        console.print(f"{name}: {times[name]['wall_s']} s")
+    total = round(time.perf_counter() - t_all, 1)
+    write_overview(args.out, names, times)
+    console.print(f"reproduce: {total} s this time; overview in {args.out / 'README.md'}")
+    return 0
+
+
+def write_overview(out: Path, names, times: dict) -> None:
+    """<out>/README.md: one section per experiment with its numbers, figures and table."""
+    lines = ["# Reproduction of the PEGA paper's experiments", "",
+             "| experiment | paper | runs × gens | first 5 | last 5 | Wilcoxon p | runs improved | "
+             "sim min/run | wall s |", "|---|---|---|---|---|---|---|---|---|"]
+    sections = []
+    for name in names:
+        path = out / name / "report" / "summary.json"
+        if not path.exists():
+            continue
+        s = json.loads(path.read_text())
+        p = "-" if s["wilcoxon_p"] is None else f"{s['wilcoxon_p']:.3g}"
+        lines.append(f"| [{name}](#{name}) | {PAPER_FIGURES.get(name, '')} | {s['runs']} × {s['generations']} | "
+                     f"{s['first5_mean']:.1f} | {s['last5_mean']:.1f} | {p} | {s['improved_runs']}/{s['runs']} | "
+                     f"{s['sim_minutes_mean']:.0f} | {times.get(name, {}).get('wall_s', '-')} |")
+        table = (out / name / "report" / "table.md").read_text()
+        sections += [f"## {name}", "", f"![{name} runs]({name}/report/runs.png) "
+                     f"![{name} mean]({name}/report/mean.png)", "", table, ""]
+    (out / "README.md").write_text("\n".join(lines + [""] + sections))
