@@ -101,6 +101,7 @@ class ColonyStats:
     def __init__(self):
         self.latest: dict[int, dict] = {}
         self.by_gen: dict[int, dict[int, tuple[float, float]]] = {}
+        self._curve: list | None = None
 
     def add(self, rec) -> None:
         r = _record_dict(rec)
@@ -111,18 +112,21 @@ class ColonyStats:
         if old is None or gen >= old["generation"]:
             self.latest[rid] = row
         self.by_gen.setdefault(gen, {})[rid] = (row["fitness"], row["best_fitness"])
+        self._curve = None
 
     def fitness_by_robot(self) -> dict[int, float]:
         return {rid: row["fitness"] for rid, row in self.latest.items()}
 
     def curve(self) -> list[tuple[int, float, float]]:
         """(generation, mean fitness, mean best) over the robots that finished that generation."""
-        out = []
-        for gen in sorted(self.by_gen):
-            vals = [self.by_gen[gen][k] for k in sorted(self.by_gen[gen])]
-            out.append((gen, math.fsum(v[0] for v in vals) / len(vals),
-                        math.fsum(v[1] for v in vals) / len(vals)))
-        return out
+        if self._curve is None:
+            out = []
+            for gen in sorted(self.by_gen):
+                vals = list(self.by_gen[gen].values())
+                out.append((gen, math.fsum(v[0] for v in vals) / len(vals),
+                            math.fsum(v[1] for v in vals) / len(vals)))
+            self._curve = out
+        return self._curve
 
 
 # -- options and geometry --------------------------------------------------------------------
@@ -285,7 +289,7 @@ class Renderer:
             g = pygame.Surface((2 * radius + 1, 2 * radius + 1), pygame.SRCALPHA, 32)
             steps = 12
             for k in range(steps, 0, -1):
-                a = round(70 * (1 - k / steps) ** 1.5) + 6
+                a = round(100 * (1 - k / steps) ** 1.5) + 8
                 pygame.draw.circle(g, (*GLOW, a), (radius, radius), max(1, round(radius * k / steps)))
             self._glows[radius] = g
         return g
@@ -391,15 +395,16 @@ class Renderer:
         if state:
             robots = state.get("robots", ())
             dead = set(state.get("dead", ())) | {r[0] for r in robots if len(r) > 5 and not r[5]}
-            self.blit_text(surface, f"run {state.get('run', 0)}   t {float(state.get('t_sim', 0.0)):.1f} s"
-                           f"   tick {state.get('tick', 0)}", (x, y), 18, TEXT_DIM)
-            y += 18
-            self.blit_text(surface, f"{len(robots)} robots   {len(dead)} dead   {len(state.get('done', ()))} done"
-                           f"   {len(state.get('links', ()))} links   {float(state.get('tps', 0.0)):.0f} ticks/s",
-                           (x, y), 18, TEXT_DIM)
-        y += 24
+            done = len(state.get("done", ()))
+            lines = (f"run {state.get('run', 0)}   t {float(state.get('t_sim', 0.0)):.1f} s   tick {state.get('tick', 0)}",
+                     f"{float(state.get('tps', 0.0)):.0f} ticks/s   {len(state.get('links', ()))} IR links",
+                     f"{len(robots)} robots   {len(robots) - len(dead)} alive   {len(dead)} dead   {done} done")
+            for line in lines:
+                self.blit_text(surface, line, (x, y), 18, TEXT_DIM)
+                y += 17
+        y += 8
         y = self._curve(surface, pygame.Rect(x, y, w, 110), stats) + 10
-        y = self._legend(surface, x, y, w) + 8
+        y = self._legend(surface, x, y, w) + 4
         if state:
             self._table(surface, pygame.Rect(x, y, w, rect.bottom - y - 6), state, stats, options)
 
@@ -433,6 +438,16 @@ class Renderer:
         return box.bottom
 
     def _legend(self, surface, x, y, w) -> int:
+        key = ("legend", w)
+        layer = self._layers.get(key)
+        if layer is None:
+            layer = self._layers[key] = pygame.Surface((w, 30), 0, 32)
+            layer.fill(PANEL)
+            self._draw_legend(layer, 0, 0, w)
+        surface.blit(layer, (x, y))
+        return y + 30
+
+    def _draw_legend(self, surface, x, y, w) -> None:
         cx = x
         for phase, name in enumerate(PHASES):
             ring, width = PHASE_RING[phase]
@@ -451,7 +466,6 @@ class Renderer:
         for i in range(bar_w):
             pygame.draw.line(surface, fitness_colour(100.0 * i / max(1, bar_w - 1)), (cx + i, y + 2), (cx + i, y + 10))
         self.blit_text(surface, "fitness 0-100", (cx + bar_w + 5, y), 15, TEXT_DIM)
-        return y + 14
 
     def _table(self, surface, box: pygame.Rect, state, stats, options) -> None:
         cols = (("id", 30), ("gen", 80), ("fitness", 150), ("best", 210))
@@ -911,9 +925,10 @@ def _live_overlay(model: LiveModel, controls: Controls, endpoint: str, colony: s
 
 
 def run_replay(rec: Recording, speed: float = 10.0, size=(1100, 700), fps: float = 30.0,
-               seconds: float | None = None, t_from: float | None = None, t_to: float | None = None) -> int:
+               seconds: float | None = None, t_from: float | None = None, t_to: float | None = None,
+               options: ViewOptions | None = None) -> int:
     """`pega replay DIR`: play a recording in the view's window at ``speed`` simulated s per wall s."""
-    options = ViewOptions(title=f"replay {Path(rec.source).name}")
+    options = options or ViewOptions(title=f"replay {Path(rec.source).name}")
     screen = _open_window(size, f"pega replay - {rec.source}")
     controls = Controls(options)
     clock = pygame.time.Clock()
@@ -984,24 +999,53 @@ def export(rec: Recording, indices: list[int], size=(900, 560), gif: Path | None
     surface = pygame.Surface(size, 0, 32)
     if png_dir is not None:
         Path(png_dir).mkdir(parents=True, exist_ok=True)
-    palette = None
-    frames = []
+    writer = GifWriter(fps) if gif is not None else None
     for n, i in enumerate(indices):
         rec.render(surface, i, options)
         if png_dir is not None:
             pygame.image.save(surface, str(Path(png_dir) / f"frame-{n:05d}.png"))
-        if gif is not None:
-            img = _to_image(surface)
-            if palette is None:
-                palette = _palette(img)
-            frames.append(img.quantize(palette=palette, dither=0))
-    if gif is not None and frames:
-        from PIL import Image  # noqa: F401
-
-        Path(gif).parent.mkdir(parents=True, exist_ok=True)
-        frames[0].save(gif, save_all=True, append_images=frames[1:], duration=max(20, round(1000 / fps)),
-                       loop=0, optimize=False, disposal=1)
+        if writer is not None:
+            writer.add(surface)
+    if writer is not None:
+        writer.save(Path(gif))
     return len(indices)
+
+
+class GifWriter:
+    """Frames on one 255-colour palette; a pixel unchanged since the previous frame is written as
+    the transparent index 255 (frames are not disposed), which keeps the file small."""
+
+    TRANSPARENT = 255
+
+    def __init__(self, fps: float):
+        self.fps = fps
+        self._palette = None
+        self._prev = None
+        self._frames = []
+
+    def add(self, surface: pygame.Surface) -> None:
+        import numpy as np
+        from PIL import Image
+
+        img = _to_image(surface)
+        if self._palette is None:
+            self._palette = _palette(img)
+        idx = np.asarray(img.quantize(palette=self._palette, dither=Image.Dither.NONE))
+        out = idx.copy()
+        if self._prev is not None:
+            out[idx == self._prev] = self.TRANSPARENT
+        self._prev = idx
+        frame = Image.fromarray(out, "P")
+        frame.putpalette(self._palette.getpalette()[: 3 * 256])
+        self._frames.append(frame)
+
+    def save(self, path: Path) -> None:
+        if not self._frames:
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        first, rest = self._frames[0], self._frames[1:]
+        first.save(path, save_all=True, append_images=rest, duration=max(20, round(1000 / self.fps)),
+                   loop=0, optimize=False, disposal=1, transparency=self.TRANSPARENT)
 
 
 def _palette(first):
@@ -1017,4 +1061,4 @@ def _palette(first):
     canvas.paste(first, (0, 0))
     for k in range(6):
         canvas.paste(strip, (0, h + 8 * k))
-    return canvas.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=0)
+    return canvas.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)

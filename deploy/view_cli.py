@@ -110,7 +110,7 @@ def _replay(args: argparse.Namespace) -> int:
         return _fail("replay", str(exc))
     if args.t_from is not None and args.t_from > rec.t_end:
         return _fail("replay", f"--from {args.t_from:g} is after the recording's end ({rec.t_end:g} s)")
-    options = view.ViewOptions(title=f"pega  {args.dir.name}  run {args.run}", panel_w=0 if args.no_panel else 300)
+    options = view.ViewOptions(title=f"pega  {args.dir.resolve().name}", panel_w=0 if args.no_panel else 300)
     if headless:
         fps = args.fps or 10.0
         step = args.speed / fps if args.speed else None
