@@ -7,6 +7,7 @@ in this process (or, with several jobs, in spawned worker processes, one run eac
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -143,34 +144,61 @@ class ZenohColony:
         self.session.close()
 
 
+FINISHED = ("done", "budget")
+
+
+def finished_runs(out: Path, runs: int) -> set[int]:
+    """Runs whose run directory holds a summary of a normal end."""
+    done = set()
+    for r in range(runs):
+        path = run_dir(out, r) / "summary.json"
+        if path.exists():
+            try:
+                if json.loads(path.read_text()).get("end") in FINISHED:
+                    done.add(r)
+            except json.JSONDecodeError:
+                pass
+    return done
+
+
 def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
-           jobs: int = 1, view=None) -> dict:
-    """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through."""
+           jobs: int = 1, view=None, resume: bool = False) -> dict:
+    """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through.
+
+    With ``resume``, runs that already finished in ``out`` (same configuration) are not redone.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.toml").write_text(to_toml(cfg))
+    cfg_text = to_toml(cfg)
+    skip: set[int] = set()
+    if resume and (out / "config.toml").exists():
+        if (out / "config.toml").read_text() != cfg_text:
+            raise ValueError(f"{out} holds runs of another configuration; cannot resume them")
+        skip = finished_runs(out, cfg.run.runs)
+    (out / "config.toml").write_text(cfg_text)
     t0 = time.perf_counter()
     runs = cfg.run.runs
+    todo = [r for r in range(runs) if r not in skip]
     failed = []
     try:
         if cfg.run.transport == "inproc" and jobs > 1:
             text = to_toml(cfg)
             with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-                futures = [pool.submit(run_inproc_one, text, r, str(out)) for r in range(runs)]
+                futures = [pool.submit(run_inproc_one, text, r, str(out)) for r in todo]
                 for f in as_completed(futures):
                     f.result()
                     if view is not None:
                         view.add_completed(cfg.run.robots * cfg.run.generations)
         elif cfg.run.transport == "inproc":
-            for r in range(runs):
+            for r in todo:
                 if view is not None:
                     view.set_run(r)
                 run_inproc_one(to_toml(cfg), r, str(out), view)
         else:
-            lanes = max(1, min(jobs, runs))
+            lanes = max(1, min(jobs, len(todo)))
             colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes)
 
             def lane_worker(lane: int) -> None:
-                for r in range(lane, runs, lanes):
+                for r in todo[lane::lanes]:
                     if view is not None and lanes == 1:
                         view.set_run(r)
                     colony.start_run(r, lane)

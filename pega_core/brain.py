@@ -14,6 +14,7 @@ from . import protocol
 from .config import BrainConfig
 from .genome import bits_to_str
 from .interface import Action, Command, GenerationRecord, Phase, Sense
+from .baselines import pgta_accept_probability, pgta_send_probability, pgta_step, random_step
 from .operator import pega_step
 from .tasks import Context, Meter, get_task
 
@@ -57,6 +58,8 @@ class Brain:
         self._seek_start: int | None = None
         self._seeking_in_eval = False
         self._resume = Phase.SEEK
+        self._last_fitness = 0.0
+        self._genes: list[tuple[int, int]] = []
         self._reset_exchange()
         self.fitness: float | None = None
 
@@ -123,14 +126,29 @@ class Brain:
                 self._send(protocol.hello(self.id))
                 self._next_hello = self._phase_tick + self._jitter(self._hello_ticks)
         self._seeking_in_eval = seeking
+        if self.cfg.method == "pgta":
+            self._gene_transfer(sense, frames)
         self.meter.count(sense)
         self._phase_tick += 1
         if self._phase_tick >= self._eval_ticks:
             self._seeking_in_eval = False
+            if self.cfg.method != "pega":  # baselines never seek nor exchange
+                return action, self._finish(sense.tick)
             self.phase, self._phase_tick = Phase.SEEK, 0
             self._next_hello = int(self.rng.integers(0, self._hello_ticks + 1))
             self.ctx.cycle = 0
         return action, None
+
+    def _gene_transfer(self, sense: Sense, frames) -> None:
+        """PGTA: broadcast a random gene at a fitness-dependent rate; accept received ones."""
+        own = self._last_fitness
+        for f in frames:
+            if f.kind == protocol.GENE and self.rng.random() < pgta_accept_probability(own):
+                self._genes.append((int(f.bits[0]), int(f.bits[1])))
+        p = pgta_send_probability(own, self.cfg.pgta_rate, self.cfg.tick_s)
+        if self._pending is None and not sense.tx_busy and p > 0 and self.rng.random() < p:
+            i = int(self.rng.integers(len(self.current)))
+            self._send(protocol.gene(self.id, i, int(self.current[i])))
 
     def _first_link(self, frames):
         """The first frame that shows an IR link to another seeking robot, if any."""
@@ -231,9 +249,16 @@ class Brain:
     def _finish(self, tick: int) -> GenerationRecord:
         """Learn (PEGA operator), emit the generation's record, start the next generation."""
         fitness = self._fitness_now()
-        new, event = pega_step(self.current, fitness, self.best, self.best_fitness,
-                               self.remote, self.remote_fitness, self.rng,
-                               r=self.cfg.r, best_bit_p=self.cfg.best_bit_p)
+        if self.cfg.method == "random":
+            new, event = random_step(len(self.current), self.rng)
+        elif self.cfg.method == "pgta":
+            new, event = pgta_step(self.current, fitness, self._genes, self.rng, self.cfg.r)
+            self._genes = []
+        else:
+            new, event = pega_step(self.current, fitness, self.best, self.best_fitness,
+                                   self.remote, self.remote_fitness, self.rng,
+                                   r=self.cfg.r, best_bit_p=self.cfg.best_bit_p)
+        self._last_fitness = fitness
         record = GenerationRecord(
             robot=self.id, generation=self.generation, t_sim=round((tick + 1) * self.cfg.tick_s, 6),
             fitness=fitness, best_fitness=self.best_fitness, bits=bits_to_str(self.current),

@@ -21,6 +21,7 @@ class BrainConfig:
     retry_s: float = 1.5
     max_retries: int = 4
     exchange_timeout_s: float = 15.0
+    pgta_rate: float = 0.5
 
     def ticks(self, seconds: float) -> int:
         """Whole control loops in ``seconds`` (at least one)."""
@@ -36,5 +37,11 @@ class BrainConfig:
         for name in ("r", "best_bit_p"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"brain.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        from .baselines import METHODS
+
+        if self.method not in METHODS:
+            raise ValueError(f"brain.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.pgta_rate < 0:
+            raise ValueError(f"brain.pgta_rate must be >= 0, got {self.pgta_rate!r}")
         if self.max_retries < 0:
             raise ValueError(f"brain.max_retries must be >= 0, got {self.max_retries!r}")

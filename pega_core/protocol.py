@@ -3,7 +3,8 @@
 Frame layout, all integers big-endian:
     type u8 | src u16 | dst u16 | payload ... | crc16 u16 (CRC-16/CCITT-FALSE over all before it)
 Types: HELLO (dst 0xFFFF, no payload), DATA (payload: flags u8, n_bits u8, fitness_centi u16,
-bits packed MSB-first), ACK (no payload). DATA flag bit 0 = "I already hold your DATA".
+bits packed MSB-first), ACK (no payload), GENE (dst 0xFFFF; payload: index u8, value u8 — the
+PGTA baseline's broadcast gene). DATA flag bit 0 = "I already hold your DATA".
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-HELLO, DATA, ACK = 1, 2, 3
+HELLO, DATA, ACK, GENE = 1, 2, 3, 4
 BROADCAST = 0xFFFF
 _HEADER = struct.Struct(">BHH")
 
@@ -61,6 +62,11 @@ def data(src: int, dst: int, bits: np.ndarray, fitness: float, has_yours: bool) 
     return _seal(_HEADER.pack(DATA, src, dst) + payload)
 
 
+def gene(src: int, index: int, value: int) -> bytes:
+    """A broadcast gene (PGTA baseline)."""
+    return _seal(_HEADER.pack(GENE, src, BROADCAST) + struct.pack(">BB", index, value))
+
+
 def parse(raw: bytes) -> Frame | None:
     """Decode a frame, or None if it is short, fails its CRC or is malformed."""
     if len(raw) < _HEADER.size + 2:
@@ -71,6 +77,11 @@ def parse(raw: bytes) -> Frame | None:
     kind, src, dst = _HEADER.unpack_from(body)
     if kind in (HELLO, ACK):
         return Frame(kind, src, dst) if len(body) == _HEADER.size else None
+    if kind == GENE:
+        if len(body) != _HEADER.size + 2:
+            return None
+        index, value = struct.unpack_from(">BB", body, _HEADER.size)
+        return Frame(GENE, src, dst, np.array([index, value], dtype=np.int64)) if value in (0, 1) else None
     if kind != DATA or len(body) < _HEADER.size + 4:
         return None
     flags, n_bits, centi = struct.unpack_from(">BBH", body, _HEADER.size)

@@ -65,7 +65,8 @@ def run_colony(
     should_stop: Callable[[], bool] = lambda: False,
     record_state: Callable[[dict], None] | None = None,
 ) -> ColonyResult:
-    """Run one colony to the end (every live robot done, the tick limit, or ``should_stop()``).
+    """Run one colony to the end: every live robot done ("done"), the simulated-time budget
+    ("budget"), the tick limit ("tick_limit"), or ``should_stop()`` ("stopped").
 
     ``on_state`` gets a state snapshot at most ``run.state_hz`` times per wall second (for live
     views); ``record_state`` gets one every ``run.record_every`` ticks (deterministic, for replay).
@@ -87,7 +88,7 @@ def run_colony(
         if not active:
             break
         if world.tick >= cfg.max_ticks:
-            end = "tick_limit"
+            end = "budget" if cfg.run.sim_minutes and not cfg.run.max_ticks else "tick_limit"
             break
         if should_stop():
             end = "stopped"

@@ -8,6 +8,7 @@ for the world and the brains.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -39,6 +40,8 @@ class RunConfig:
     tick_s: float = 0.1
     state_hz: float = 30.0
     record_every: int = 0
+    sim_minutes: float = 0.0
+    density: float = 0.0
     join_timeout_s: float = 60.0
     max_ticks: int = 0
 
@@ -55,6 +58,10 @@ class RunConfig:
             raise ConfigError(f"run.transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
         if not self.tick_s > 0:
             raise ConfigError(f"run.tick_s must be > 0, got {self.tick_s}")
+        if self.sim_minutes < 0:
+            raise ConfigError(f"run.sim_minutes must be >= 0, got {self.sim_minutes}")
+        if self.density < 0:
+            raise ConfigError(f"run.density must be >= 0, got {self.density}")
         if self.record_every < 0:
             raise ConfigError(f"run.record_every must be >= 0, got {self.record_every}")
         if self.max_ticks < 0:
@@ -75,10 +82,16 @@ class ColonyConfig:
     brain: BrainConfig = field(default_factory=BrainConfig)
 
     def resolved(self) -> "ColonyConfig":
-        """Copy the run's task, generations and tick into world and brain, then validate all."""
+        """Copy the run's task, generations and tick into world and brain, size the arena for
+        ``run.density`` (robots per m², obstacles scaled with the area), then validate all."""
+        world = self.world
+        if self.run.density > 0:
+            side = math.sqrt(self.run.robots / self.run.density)
+            scale = side * side / (world.arena_w * world.arena_h)
+            world = replace(world, arena_w=side, arena_h=side, obstacles=round(world.obstacles * scale))
         out = ColonyConfig(
             self.run,
-            replace(self.world, tick_s=self.run.tick_s),
+            replace(world, tick_s=self.run.tick_s),
             replace(self.brain, task=self.run.task, generations=self.run.generations,
                     tick_s=self.run.tick_s),
         )
@@ -97,9 +110,11 @@ class ColonyConfig:
 
     @property
     def max_ticks(self) -> int:
-        """Tick limit: the configured one, or a generous bound from the generation length."""
+        """Tick limit: the configured one, the simulated-time budget, or a generous bound."""
         if self.run.max_ticks:
             return self.run.max_ticks
+        if self.run.sim_minutes:
+            return int(round(self.run.sim_minutes * 60 / self.run.tick_s))
         b = self.brain
         per_gen = b.eval_s + b.seek_s + b.exchange_timeout_s * 2
         return int(self.run.generations * per_gen / self.run.tick_s * 3) + 1000

@@ -18,7 +18,7 @@ MAX_FRAME = 255
 MAX_FRAMES = 16
 ACTIONS = frozenset(int(a) for a in Action)
 PHASES = frozenset(int(p) for p in Phase)
-EVENTS = frozenset(("crossover", "best_bit", "mutation", "none"))
+EVENTS = frozenset(("crossover", "best_bit", "mutation", "none", "random", "transfer"))
 
 
 class BadMessage(ValueError):

@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         transport.close()
         state_pub.undeclare()
         end_pub.undeclare()
-    return 0 if summary["end"] in ("done", "stopped") else 1
+    return 0 if summary["end"] in ("done", "budget", "stopped") else 1
 
 
 if __name__ == "__main__":
