@@ -839,12 +839,16 @@ def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.
 
     from services import bus, keys
 
+    import sys
+
     while not stop.is_set():
         conf = bus.config("client", connect=endpoint)
         conf.insert_json5("connect/timeout_ms", "1000")
         try:
             session = zenoh.open(conf)
         except Exception as exc:  # no router yet: try again
+            if "error" not in holder:
+                print(f"pega view: no router at {endpoint} yet; retrying", file=sys.stderr, flush=True)
             holder["error"] = str(exc).split(" at ")[0]
             stop.wait(0.5)
             continue
@@ -859,8 +863,14 @@ def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.
 
 
 def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
-             seconds: float | None = None) -> int:
-    """`pega view`: a window on a running colony (subscribes only). Returns an exit code."""
+             seconds: float | None = None, exit_on_end: bool = False, snapshot: Path | None = None,
+             report: bool = False) -> int:
+    """`pega view`: a window on a running colony (subscribes only). Returns an exit code.
+
+    Starts before the colony exists (retries the router, shows "waiting for colony state"), keeps
+    the last frame when the colony ends ("ended"); ``exit_on_end`` closes it then instead, and
+    ``snapshot`` saves the last frame shown as PNG on exit; ``report`` prints frames drawn,
+    states received and the CPU time used, as one JSON line on exit."""
     import signal
 
     model = LiveModel()
@@ -876,6 +886,7 @@ def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
     clock = pygame.time.Clock()
     t_end = time.monotonic() + seconds if seconds else float("inf")
     dirty, overlay_key = True, None
+    frames, t0, cpu0 = 0, time.monotonic(), time.process_time()
     try:
         while not stop.is_set() and not controls.quit and time.monotonic() < t_end:
             for event in pygame.event.get():
@@ -894,11 +905,23 @@ def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
                 draw_hint(screen, LIVE_HINT, options)
                 pygame.display.flip()
                 dirty = False
+                frames += 1
+            if exit_on_end and model.end_reason() is not None:
+                break
             clock.tick(fps)
     except KeyboardInterrupt:
         pass
     finally:
         stop.set()
+        if snapshot is not None:
+            Path(snapshot).parent.mkdir(parents=True, exist_ok=True)
+            pygame.image.save(screen, str(snapshot))
+        if report:
+            import json
+
+            wall = time.monotonic() - t0
+            print(json.dumps({"frames": frames, "states": model.states_seen, "wall_s": round(wall, 3),
+                              "cpu_s": round(time.process_time() - cpu0, 3)}), flush=True)
         signal.signal(signal.SIGTERM, previous)
         session = holder.get("session")
         if session is not None:
@@ -984,15 +1007,10 @@ def run_replay(rec: Recording, speed: float = 10.0, size=(1100, 700), fps: float
 
 
 # -- headless export ----------------------------------------------------------------------------
-def _to_image(surface: pygame.Surface):
-    from PIL import Image
-
-    return Image.frombytes("RGB", surface.get_size(), pygame.image.tobytes(surface, "RGB"))
-
-
 def export(rec: Recording, indices: list[int], size=(900, 560), gif: Path | None = None,
            png_dir: Path | None = None, fps: float = 10.0, options: ViewOptions | None = None) -> int:
-    """Render frames ``indices`` of ``rec`` with no screen into a GIF and/or PNG files; returns the count."""
+    """Render frames ``indices`` of ``rec`` with no screen into a GIF and/or PNG files (one frame per
+    index at ``fps``; a repeated index lengthens the previous frame); returns the frames written."""
     headless()
     pygame.font.init()
     options = options or ViewOptions(title=f"pega  {Path(rec.source).name}")
@@ -1000,15 +1018,21 @@ def export(rec: Recording, indices: list[int], size=(900, 560), gif: Path | None
     if png_dir is not None:
         Path(png_dir).mkdir(parents=True, exist_ok=True)
     writer = GifWriter(fps) if gif is not None else None
-    for n, i in enumerate(indices):
+    runs: list[list[int]] = []  # [frame index, repeat count]: a state shown twice is one longer frame
+    for i in indices:
+        if runs and runs[-1][0] == i:
+            runs[-1][1] += 1
+        else:
+            runs.append([i, 1])
+    for n, (i, repeat) in enumerate(runs):
         rec.render(surface, i, options)
         if png_dir is not None:
             pygame.image.save(surface, str(Path(png_dir) / f"frame-{n:05d}.png"))
         if writer is not None:
-            writer.add(surface)
+            writer.add(surface, repeat)
     if writer is not None:
         writer.save(Path(gif))
-    return len(indices)
+    return len(runs)
 
 
 class GifWriter:
@@ -1022,43 +1046,55 @@ class GifWriter:
         self._palette = None
         self._prev = None
         self._frames = []
+        self._durations = []
 
-    def add(self, surface: pygame.Surface) -> None:
+    def add(self, surface: pygame.Surface, repeat: int = 1) -> None:
         import numpy as np
         from PIL import Image
 
-        img = _to_image(surface)
+        w, h = surface.get_size()
+        rgb = np.frombuffer(pygame.image.tobytes(surface, "RGB"), np.uint8).reshape(h, w, 3)
         if self._palette is None:
-            self._palette = _palette(img)
-        idx = np.asarray(img.quantize(palette=self._palette, dither=Image.Dither.NONE))
+            self._palette = np.array(_palette_colours(Image.fromarray(rgb, "RGB")), np.int32)
+        idx = self._map(rgb)
         out = idx.copy()
         if self._prev is not None:
             out[idx == self._prev] = self.TRANSPARENT
         self._prev = idx
         frame = Image.fromarray(out, "P")
-        frame.putpalette(self._palette.getpalette()[: 3 * 256])
+        frame.putpalette([int(v) for v in self._palette.ravel()] + [0, 0, 0])
         self._frames.append(frame)
+        self._durations.append(max(20, round(1000 * repeat / self.fps)))
+
+    def _map(self, rgb):
+        """Each pixel to its nearest palette colour, exactly (Pillow's own mapping is approximate)."""
+        import numpy as np
+
+        packed = (rgb[..., 0].astype(np.int32) << 16) | (rgb[..., 1].astype(np.int32) << 8) | rgb[..., 2]
+        uniq, inverse = np.unique(packed.ravel(), return_inverse=True)
+        cols = np.stack([(uniq >> 16) & 255, (uniq >> 8) & 255, uniq & 255], axis=1)
+        d = ((cols[:, None, :] - self._palette[None, :, :]) ** 2).sum(axis=2)
+        return d.argmin(axis=1).astype(np.uint8)[inverse].reshape(rgb.shape[:2])
 
     def save(self, path: Path) -> None:
         if not self._frames:
             return
         path.parent.mkdir(parents=True, exist_ok=True)
         first, rest = self._frames[0], self._frames[1:]
-        first.save(path, save_all=True, append_images=rest, duration=max(20, round(1000 / self.fps)),
+        first.save(path, save_all=True, append_images=rest, duration=self._durations,
                    loop=0, optimize=False, disposal=1, transparency=self.TRANSPARENT)
 
 
-def _palette(first):
-    """A 256-colour palette from the first frame plus every fitness, phase and overlay colour."""
+def _palette_colours(first) -> list[tuple[int, int, int]]:
+    """255 colours: every colour the renderer uses, exactly (floor, walls, fitness scale, phases,
+    text...), the rest from the first frame (anti-aliased edges, the lamp's glow)."""
     from PIL import Image
 
-    extra = [*FITNESS_COLOURS, UNKNOWN_FITNESS, DEAD_FILL, DEAD_MARK, LINK, BEACON, RAY_ON, RAY_OFF, FOLLOW,
-             LAMP, LAMP_EDGE, HEADING, CURVE_MEAN, CURVE_BEST, *(c for c, _ in PHASE_RING.values())]
-    strip = Image.new("RGB", (len(extra), 8))
-    strip.putdata([c for _ in range(8) for c in extra])
-    w, h = first.size
-    canvas = Image.new("RGB", (w, h + 8 * 6))
-    canvas.paste(first, (0, 0))
-    for k in range(6):
-        canvas.paste(strip, (0, h + 8 * k))
-    return canvas.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    exact = list(dict.fromkeys([
+        BACKGROUND, FLOOR, GRID, WALL, BOX, BOX_EDGE, LAMP, LAMP_EDGE, UNKNOWN_FITNESS, DEAD_FILL, DEAD_MARK,
+        HEADING, RAY_OFF, RAY_ON, LINK, BEACON, FOLLOW, PANEL, PANEL_RULE, TEXT, TEXT_DIM, CURVE_MEAN,
+        CURVE_BEST, (40, 60, 80), *(c for c, _ in PHASE_RING.values()), *FITNESS_COLOURS]))
+    n = 255 - len(exact)
+    rest = first.quantize(colors=n, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).getpalette()
+    rest = (rest + [0, 0, 0] * n)[: 3 * n]
+    return exact + [tuple(rest[3 * k:3 * k + 3]) for k in range(n)]

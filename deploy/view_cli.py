@@ -49,6 +49,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--size", type=_size, default=(1100, 700), metavar="WxH", help="window size (default 1100x700)")
     v.add_argument("--fps", type=_positive_float, default=30.0, help="frame rate cap (default 30)")
     v.add_argument("--seconds", type=_positive_float, help="close after this many seconds (default: until q)")
+    v.add_argument("--exit-on-end", action="store_true", help="close when the colony's run ends")
+    v.add_argument("--snapshot", type=Path, metavar="PNG", help="save the last frame shown as PNG on exit")
+    v.add_argument("--report", action="store_true",
+                   help="print frames drawn, states received and CPU seconds (one JSON line) on exit")
 
     r = sub.add_parser("replay", help="play a recorded run (pega run --record K), or render it to GIF/PNG",
                        description="Play DIR's recorded state stream in the arena view, or render it "
@@ -84,7 +88,8 @@ def run(args: argparse.Namespace) -> int | None:
         from . import view
 
         try:
-            return view.run_live(args.connect, args.colony, size=args.size, fps=args.fps, seconds=args.seconds)
+            return view.run_live(args.connect, args.colony, size=args.size, fps=args.fps, seconds=args.seconds,
+                                 exit_on_end=args.exit_on_end, snapshot=args.snapshot, report=args.report)
         except view.WindowError as exc:
             return _fail("view", str(exc)) - 1
     if args.command == "replay":

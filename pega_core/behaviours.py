@@ -78,9 +78,10 @@ def avoid_or(avoider: Avoider, sense: Sense, otherwise: Callable[[], Action]) ->
 
 
 def beacon_seek(sense: Sense, avoider: Avoider, wander: Wander, rng: np.random.Generator) -> Action:
-    """Hand-coded seeking: turn towards a seen beacon, approach it, else wander; avoidance first."""
+    """Hand-coded seeking: turn towards a seen beacon and wait facing it (a beacon is only seen
+    within link range, so the other robot just has to face back); else avoid obstacles and wander."""
     if sense.beacon_left and sense.beacon_right:
-        return Action.STOP if (sense.ir_left or sense.ir_right) else Action.FORWARD
+        return Action.STOP
     if sense.beacon_left:
         return Action.LEFT
     if sense.beacon_right:

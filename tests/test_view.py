@@ -1,0 +1,339 @@
+"""The arena view (deploy/view.py, deploy/view_cli.py), headless: SDL's dummy video driver."""
+
+from __future__ import annotations
+
+import math
+import os
+import queue
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from services import bus, keys, wire
+from services.config import from_dict
+from services.records import read_records, read_states, run_dir
+
+REPO = Path(__file__).resolve().parent.parent
+SIZE = (800, 500)  # 500x500 arena viewport + the 300 px panel
+ARENA = {"w": 3.0, "h": 3.0, "robot_r": 0.08, "lamp_r": 0.15, "ir_angle_deg": 30.0, "ir_reach": 0.2,
+         "boxes": [[2.3, 2.3, 0.15]]}
+
+
+@pytest.fixture
+def view(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
+    from deploy import view as module
+
+    import pygame
+
+    pygame.font.init()
+    return module
+
+
+def _surface(size=SIZE):
+    import pygame
+
+    return pygame.Surface(size, 0, 32)
+
+
+def _state(robots, links=(), dead=(), tick=10):
+    return {"tick": tick, "t_sim": tick / 10, "tps": 100.0, "run": 0, "robots": [list(r) for r in robots],
+            "light": [2.6, 0.4], "links": [list(x) for x in links], "arena": ARENA,
+            "dead": list(dead), "done": [], "counters": {}}
+
+
+def _screen(x, y):
+    """Where a point of the 3 m arena must appear at zoom 1 in a 500x500 viewport (computed here,
+    independently of the renderer): 12 px padding, y up."""
+    scale = (500 - 24) / 3.0
+    return round(250 + (x - 1.5) * scale), round(250 - (y - 1.5) * scale), scale
+
+
+def _body_pixel(surface, x, y, heading):
+    """The pixel half a radius behind a robot's centre (away from its heading line)."""
+    sx, sy, scale = _screen(x, y)
+    r = 0.08 * scale * 0.5
+    return tuple(surface.get_at((round(sx - math.cos(heading) * r), round(sy + math.sin(heading) * r))))[:3]
+
+
+def test_robots_are_drawn_where_the_state_puts_them(view):
+    robots = [(0, 0.6, 0.7, 0.0, 0, True, False, False, False),
+              (1, 1.2, 2.35, 1.2, 1, True, False, False, True),
+              (2, 2.55, 1.65, -2.0, 2, True, False, False, False)]
+    fitness = {0: 10.0, 1: 90.0}
+    surf = _surface()
+    view.render(surf, _state(robots), fitness, view.ViewOptions())
+    expected = {0: view.fitness_colour(10.0), 1: view.fitness_colour(90.0), 2: view.UNKNOWN_FITNESS}
+    assert len(set(expected.values())) == 3
+    for rid, x, y, hd, *_ in robots:
+        assert _body_pixel(surf, x, y, hd) == expected[rid], f"robot {rid} not drawn at ({x}, {y})"
+    # the floor where no robot is, and the lamp and the box where the state and arena put them
+    assert tuple(surf.get_at(_screen(1.7, 1.1)[:2]))[:3] == view.FLOOR
+    assert tuple(surf.get_at(_screen(2.6, 0.4)[:2]))[:3] == view.LAMP
+    assert tuple(surf.get_at(_screen(2.3, 2.3)[:2]))[:3] == view.BOX
+
+    # the same robots moved: drawn at their new places, the old places are floor again
+    moved = [(rid, x, y, hd, *rest) for (rid, _, _, hd, *rest), (x, y) in
+             zip(robots, [(1.8, 1.15), (0.65, 1.4), (1.35, 0.3)])]
+    view.render(surf, _state(moved), fitness, view.ViewOptions())
+    for (rid, x, y, hd, *_), (_, mx, my, _, *_) in zip(robots, moved):
+        assert _body_pixel(surf, mx, my, hd) == expected[rid]
+        assert _body_pixel(surf, x, y, hd) == view.FLOOR
+
+
+def test_following_a_robot_centres_and_zooms_on_it(view):
+    robots = [(0, 0.5, 0.5, 0.0, 0, True, False, False, False), (4, 2.0, 2.5, 0.0, 0, True, False, False, False)]
+    surf = _surface()
+    tf = view.render(surf, _state(robots), {4: 55.0}, view.ViewOptions(follow=4, zoom=3.0))
+    assert tf.to_screen(2.0, 2.5) == (250, 250)
+    r_px = 0.08 * 3.0 * (500 - 24) / 3.0
+    assert tuple(surf.get_at((250 - round(r_px / 2), 250)))[:3] == view.fitness_colour(55.0)
+    assert tuple(surf.get_at((250 + round(r_px) + 3, 250)))[:3] == view.FOLLOW  # the follow ring
+
+
+def test_dead_robot_is_drawn_differently(view):
+    alive = [(0, 1.0, 1.0, 0.0, 0, True, False, False, False)]
+    surf = _surface()
+    view.render(surf, _state(alive), {0: 80.0}, view.ViewOptions())
+    assert _body_pixel(surf, 1.0, 1.0, 0.0) == view.fitness_colour(80.0)
+    for state in (_state([(0, 1.0, 1.0, 0.0, 3, False, False, False, False)]),
+                  _state(alive, dead=[0])):
+        view.render(surf, state, {0: 80.0}, view.ViewOptions())
+        assert _body_pixel(surf, 1.0, 1.0, 0.0) == view.DEAD_FILL
+        sx, sy, scale = _screen(1.0, 1.0)
+        d = round(0.08 * scale * 0.35)
+        assert tuple(surf.get_at((sx - d, sy - d)))[:3] == view.DEAD_MARK
+
+
+def test_triggered_ir_rays_and_active_links_are_lit(view):
+    # robot 0 faces +x with its left IR triggered; robot 1 faces it with nothing triggered; 0 -> 1 link
+    robots = [(0, 1.0, 1.6, 0.0, 2, True, True, False, True), (1, 1.6, 1.6, math.pi, 2, True, False, False, True)]
+    surf = _surface()
+    view.render(surf, _state(robots, links=[(0, 1)]), {}, view.ViewOptions())
+    a = math.radians(30.0)
+
+    def ray_mid(x, y, heading, side):
+        d = 0.08 + 0.1
+        return _screen(x + d * math.cos(heading + side * a), y + d * math.sin(heading + side * a))[:2]
+
+    assert tuple(surf.get_at(ray_mid(1.0, 1.6, 0.0, +1)))[:3] == view.RAY_ON
+    assert tuple(surf.get_at(ray_mid(1.0, 1.6, 0.0, -1)))[:3] == view.RAY_OFF
+    assert tuple(surf.get_at(ray_mid(1.6, 1.6, math.pi, +1)))[:3] == view.RAY_OFF
+    assert tuple(surf.get_at(_screen(1.3, 1.6)[:2]))[:3] == view.LINK
+    view.render(surf, _state(robots), {}, view.ViewOptions())
+    assert tuple(surf.get_at(_screen(1.3, 1.6)[:2]))[:3] == view.FLOOR
+
+
+def test_caches_never_change_a_pixel(view):
+    state = _state([(i, 0.3 + 0.2 * i, 0.3 + 0.15 * i, 0.3 * i, i % 4, i != 5, i % 2 == 0, i % 3 == 0, i % 4 == 1)
+                    for i in range(12)], links=[(1, 2)], dead=[5])
+    stats = view.ColonyStats()
+    for g in range(3):
+        for i in range(12):
+            stats.add({"run": 0, "robot": i, "generation": g, "t_sim": 15.0 * g, "fitness": 7.0 * i,
+                       "best_fitness": 8.0 * i})
+    for options in (view.ViewOptions(), view.ViewOptions(zoom=8.0, follow=3)):
+        a, b, c = _surface(), _surface(), _surface()
+        view.Renderer().render(a, state, stats.fitness_by_robot(), options, stats)
+        warm = view.Renderer()
+        warm.render(b, state, stats.fitness_by_robot(), options, stats)
+        warm.render(b, state, stats.fitness_by_robot(), options, stats)
+        view.render(c, state, stats.fitness_by_robot(), options, stats)
+        assert a.get_buffer().raw == b.get_buffer().raw == c.get_buffer().raw
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> Path:
+    from deploy.launcher import launch
+
+    out = tmp_path_factory.mktemp("rec") / "colony"
+    cfg = from_dict({"brain": {"eval_s": 5.0, "seek_s": 10.0}}).with_run(
+        robots=2, generations=2, transport="inproc", record_every=10)
+    launch(cfg, out)
+    return out
+
+
+def test_replay_renders_the_frames_the_live_view_drew(view, recorded):
+    from pega_core.tasks import get_task
+
+    states = read_states(run_dir(recorded, 0) / "states.msgpack")
+    records = read_records(recorded / "generations.jsonl")
+    assert len(states) >= 20 and len(records) == 4
+    rec = view.Recording.load(recorded, 0)
+    assert len(rec) == len(states)
+    n_bits = get_task("phototaxis").layout.n_bits
+    model = view.LiveModel()
+    options = view.ViewOptions(title="same")
+    fed, with_fitness, distinct = 0, 0, set()
+    live, replay = _surface(), _surface()
+    pending = sorted(records, key=lambda r: r["t_sim"])
+    for i, state in enumerate(states):
+        # the live path: status and state payloads as they come off the bus
+        while fed < len(pending) and pending[fed]["t_sim"] <= state["t_sim"]:
+            model.on_status_bytes(wire.encode_status(wire.decode_record_dict(pending[fed], n_bits)))
+            fed += 1
+        model.on_state_bytes(wire.encode_state(state))
+        model.render(live, options)
+        rec.render(replay, i, options)
+        assert live.get_buffer().raw == replay.get_buffer().raw, f"frame {i} differs"
+        distinct.add(hash(replay.get_buffer().raw))
+        if rec.stats_at(i).latest:
+            with_fitness += 1
+            # replay colours robots by the records with t_sim <= the frame's t_sim
+            for row in state["robots"]:
+                latest = [r for r in records if r["robot"] == row[0] and r["t_sim"] <= state["t_sim"]]
+                if latest and row[5]:
+                    want = view.fitness_colour(max(latest, key=lambda r: r["generation"])["fitness"])
+                    assert _body_pixel(replay, row[1], row[2], row[3]) == want
+    assert with_fitness > 0 and len(distinct) > len(states) // 2
+    # seeking backwards rebuilds the statistics of that frame
+    rec.render(replay, 0, options)
+    assert not rec.stats_at(0).latest
+
+
+def test_live_model_waits_then_keeps_the_last_frame_when_the_colony_ends(view):
+    model = view.LiveModel()
+    controls = view.Controls(view.ViewOptions())
+    assert view._live_overlay(model, controls, "tcp/127.0.0.1:1", "c", {"session": object()})[0] == \
+        "waiting for colony state"
+    state = _state([(0, 1.0, 1.0, 0.0, 0, True, False, False, False)])
+    model.on_state_bytes(wire.encode_state(state))
+    model.on_end_bytes(wire.encode_end(0, "done"))
+    assert model.pump()
+    assert view._live_overlay(model, controls, "ep", "c", {"session": object()})[0] == "ended"
+    assert model.state == state
+    model.on_state_bytes(b"\xc1 not msgpack")  # a bad payload keeps the last good frame
+    model.pump()
+    assert model.state == state
+
+
+def test_replay_gif_and_png_export(view, recorded, tmp_path):
+    from PIL import Image
+
+    from deploy.cli import main
+
+    times = [s["t_sim"] for s in read_states(run_dir(recorded, 0) / "states.msgpack")]
+    gif = tmp_path / "all.gif"
+    assert main(["replay", str(recorded), "--gif", str(gif), "--size", "640x400"]) == 0
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.size == (640, 400)
+        assert im.n_frames == len(times)
+    part = tmp_path / "part.gif"
+    assert main(["replay", str(recorded), "--gif", str(part), "--from", "5", "--to", "12", "--fps", "5"]) == 0
+    with Image.open(part) as im:
+        assert im.n_frames == sum(5 <= t <= 12 for t in times)
+        assert im.info["duration"] == 200
+        # the first frame of the GIF is the renderer's frame of the state at t=5 (palette-exact)
+        first = im.convert("RGB")
+    rec = view.Recording.load(recorded, 0)
+    surf = _surface((800, 500))
+    rec.render(surf, rec.index_at(5.0), view.ViewOptions(title=f"pega  {recorded.name}"))
+    import pygame
+
+    import numpy as np
+
+    direct = np.frombuffer(pygame.image.tobytes(surf, "RGB"), np.uint8).reshape(500, 800, 3).astype(int)
+    err = np.abs(np.asarray(first).astype(int) - direct).max(axis=2)
+    assert (err == 0).mean() > 0.97 and (err > 40).mean() < 0.002
+    pngs = tmp_path / "png"
+    assert main(["replay", str(recorded), "--png-dir", str(pngs), "--from", "10", "--to", "20",
+                 "--speed", "20", "--fps", "10"]) == 0  # one frame per 2 simulated seconds
+    assert sorted(p.name for p in pngs.iterdir()) == [f"frame-{k:05d}.png" for k in range(6)]
+
+
+@pytest.mark.parametrize("argv", [
+    ["view", "--connect", "nonsense"],
+    ["view", "--colony", "bad/name"],
+    ["view", "--fps", "0"],
+    ["view", "--size", "10"],
+    ["view", "--bogus"],
+    ["replay"],
+    ["replay", "DIR", "--speed", "-1"],
+    ["replay", "DIR", "--gif", "a.gif", "--png-dir", "p"],
+])
+def test_bad_arguments_exit_2_with_one_line(argv, capsys):
+    from deploy.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "error" in err
+
+
+def test_bad_replay_values_exit_2_with_one_line(view, recorded, tmp_path, capsys):
+    from deploy.cli import main
+
+    for argv in (["replay", str(tmp_path / "missing")],
+                 ["replay", str(tmp_path)],
+                 ["replay", str(recorded), "--run", "3"],
+                 ["replay", str(recorded), "--from", "9", "--to", "2", "--gif", str(tmp_path / "x.gif")],
+                 ["replay", str(recorded), "--gif", str(tmp_path / "x.png")]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and err.startswith("pega replay: error:"), argv
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_pega_view_starts_before_the_colony_and_keeps_the_ended_frame(tmp_path):
+    """The real `pega view` process, headless, started before any router exists."""
+    endpoint = bus.free_endpoint()
+    snap = tmp_path / "last.png"
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy",
+               PYTHONPATH=str(REPO))
+    proc = subprocess.Popen([sys.executable, "-m", "deploy.cli", "view", "--connect", endpoint, "--colony", "vt",
+                             "--size", "800x500", "--seconds", "25", "--exit-on-end", "--snapshot", str(snap)],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in iter(proc.stderr.readline, b"")] + [lines.put(b"")],
+                     daemon=True).start()
+    try:
+        first = lines.get(timeout=20)  # the view is up and found no router: it must retry
+        assert b"no router" in first, first
+        with bus.open_router(endpoint) as router:
+            pubs = {name: router.declare_publisher(key) for name, key in
+                    (("state", keys.state("vt")), ("status", keys.status("vt", 0)), ("end", keys.end("vt")))}
+            for name, pub in pubs.items():  # every subscription of the view reached the router
+                matched = threading.Event()
+                listener = pub.declare_matching_listener(lambda st, ev=matched: st.matching and ev.set())
+                if pub.matching_status.matching:
+                    matched.set()
+                assert matched.wait(20), f"pega view never subscribed to the {name} key"
+                listener.undeclare()
+            rec = {"run": 0, "robot": 0, "pid": 1, "generation": 0, "t_sim": 0.5, "fitness": 90.0,
+                   "best_fitness": 90.0, "bits": "00100111", "best_bits": "00100111", "partner": None,
+                   "event": "none", "seek_s": None}
+            pubs["status"].put(wire.encode_status(wire.decode_record_dict(rec, 8)))
+            state = _state([(0, 0.4, 2.6, 0.0, 0, True, False, False, False),
+                            (1, 2.6, 2.6, 0.0, 0, False, False, False, False)], dead=[1])
+            pubs["state"].put(wire.encode_state(state))
+            pubs["end"].put(wire.encode_end(0, "done"))
+            proc.wait(timeout=25)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0
+    import pygame
+
+    img = pygame.image.load(str(snap))
+    assert img.get_size() == (800, 500)
+    assert _body_pixel(img, 0.4, 2.6, 0.0) == _fitness_colour(90.0)
+    assert _body_pixel(img, 2.6, 2.6, 0.0) == _dead_fill()
+
+
+def _fitness_colour(f):
+    from deploy.view import fitness_colour
+
+    return fitness_colour(f)
+
+
+def _dead_fill():
+    from deploy.view import DEAD_FILL
+
+    return DEAD_FILL
