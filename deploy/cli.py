@@ -89,7 +89,9 @@ def build_parser() -> Parser:
     _common_run_options(e, runs_default=None)
 
     rep = sub.add_parser("report", help="figures, tables and statistics of a run directory")
-    rep.add_argument("dir", type=Path)
+    rep.add_argument("dir", type=Path, help="a run directory (pega run / experiment) or a sweep directory")
+    rep.add_argument("--threshold", type=float, help="sweeps: fitness threshold for time-to-threshold "
+                                                      "(default 80%% of the best final mean)")
 
     rp = sub.add_parser("reproduce", help="run all six paper experiments + learn-all and write the full report")
     rp.add_argument("--out", type=Path, required=True)
@@ -100,6 +102,25 @@ def build_parser() -> Parser:
     rp.add_argument("--only", help=f"comma-separated subset of: {', '.join(EXPERIMENTS)}")
     rp.add_argument("--force", action="store_true", help="redo experiments already in --out")
     rp.add_argument("--quiet", action="store_true")
+
+    sw = sub.add_parser("sweep", help="colony sizes x methods, resumable; `pega report DIR` draws it",
+                        description="Run every (method, colony size) combination with the same simulated-time "
+                                    "budget; rerun with the same arguments to resume.")
+    sw.add_argument("--task", default="phototaxis")
+    sw.add_argument("--sizes", default="1,2,4,8", help="colony sizes, e.g. 1,2,4,8,16,32")
+    sw.add_argument("--method", default="pega,pgta,single,random", help="methods: pega, pgta, single, random")
+    sw.add_argument("--runs", type=positive_int, default=10)
+    sw.add_argument("--generations", type=positive_int, default=30,
+                    help="budget: this many PEGA generations of simulated time (evaluation + seek budget each)")
+    sw.add_argument("--seed", type=nonneg_int, default=1)
+    sw.add_argument("--out", type=Path, required=True)
+    sw.add_argument("--config", type=Path, help="base colony TOML")
+    sw.add_argument("--density", type=float, help="robots per m² (default 2/9: the 2-robot 3x3 m arena); "
+                                                   "the arena grows with the colony")
+    sw.add_argument("--arena", help="fixed arena WxH in metres instead (crowding)")
+    sw.add_argument("--transport", choices=("zenoh", "inproc"), default="inproc")
+    sw.add_argument("--jobs", type=positive_int, default=2)
+    sw.add_argument("--quiet", action="store_true")
 
     m = sub.add_parser("monitor", help="watch a running colony (subscribes only)")
     m.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447")
@@ -189,9 +210,13 @@ def cmd_experiment(args) -> int:
 
 def cmd_report(args) -> int:
     from analysis.report import write_report
+    from analysis.sweep import write_sweep_report
 
     try:
-        s = write_report(args.dir)
+        if (Path(args.dir) / "sweep.json").exists():
+            s = write_sweep_report(args.dir, threshold=args.threshold)
+        else:
+            s = write_report(args.dir)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     print((Path(args.dir) / "report" / "summary.md").read_text())
@@ -228,6 +253,14 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_report(args)
         if args.command == "reproduce":
             return cmd_reproduce(args)
+        if args.command == "sweep":
+            from rich.console import Console
+
+            from .sweep import sweep
+
+            if args.density is not None and not args.density > 0:
+                raise ConfigError(f"--density must be > 0, got {args.density}")
+            return sweep(args, Console(stderr=True))
         if args.command == "monitor":
             from .monitor import monitor
 

@@ -1,0 +1,201 @@
+"""Reports of a colony-size sweep (`pega sweep`): learning against simulated time per size and
+method, time to a fitness threshold, speedup over a single robot, and interference."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .rundata import RunData, load_run  # noqa: E402
+
+
+def fitness_over_time(data: RunData, grid_min: np.ndarray) -> np.ndarray:
+    """runs x times: the colony's mean of each robot's latest evaluated fitness at each time."""
+    out = np.full((len(data.runs), len(grid_min)), np.nan)
+    for k, run in enumerate(data.runs):
+        recs = sorted((r for r in data.records if r["run"] == run), key=lambda r: r["t_sim"])
+        latest: dict[int, float] = {}
+        j = 0
+        for i, t in enumerate(grid_min * 60):
+            while j < len(recs) and recs[j]["t_sim"] <= t:
+                latest[recs[j]["robot"]] = recs[j]["fitness"]
+                j += 1
+            if latest:
+                out[k, i] = np.mean(list(latest.values()))
+    return out
+
+
+def time_to_threshold(curves: np.ndarray, grid_min: np.ndarray, threshold: float) -> np.ndarray:
+    """Per run, the first time (minutes) the colony mean reaches ``threshold`` (NaN if never)."""
+    out = np.full(len(curves), np.nan)
+    for k, row in enumerate(curves):
+        hit = np.nonzero(row >= threshold)[0]
+        if len(hit):
+            out[k] = grid_min[hit[0]]
+    return out
+
+
+def interference(data: RunData) -> dict:
+    """Collisions and crosstalk per robot-minute, and mean seek time, over the runs."""
+    runs = data.summary.get("runs", [])
+    robot_min = sum(s["robots"] * s["t_sim"] / 60 for s in runs) or np.nan
+    seeks = [r["seek_s"] for r in data.records if r.get("seek_s") is not None]
+    return {"collisions_per_robot_min": sum(s["world"]["collisions"] for s in runs) / robot_min,
+            "crosstalk_per_robot_min": sum(s["channel"]["crosstalk"] for s in runs) / robot_min,
+            "mean_seek_s": float(np.mean(seeks)) if seeks else float("nan"),
+            "exchange_rate": float(np.mean([r["partner"] is not None for r in data.records]))}
+
+
+def _num(x, spec: str) -> str:
+    return "-" if x is None or (isinstance(x, float) and np.isnan(x)) else format(x, spec)
+
+
+def _ci(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = np.sum(~np.isnan(curves), axis=0)
+    mean = np.nanmean(curves, axis=0)
+    half = 1.96 * np.nanstd(curves, axis=0, ddof=1) / np.sqrt(np.maximum(n, 1)) if curves.shape[0] > 1 else 0 * mean
+    return mean, half
+
+
+def write_sweep_report(path: str | Path, threshold: float | None = None) -> dict:
+    """Write <dir>/report/{learning.png, time_to_threshold.png, speedup.png, interference.png,
+    summary.md, summary.json} for a sweep directory; returns the summary."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # empty time bins before any record
+        return _write_sweep_report(Path(path), threshold)
+
+
+def _write_sweep_report(path: Path, threshold: float | None) -> dict:
+    spec = json.loads((path / "sweep.json").read_text())
+    out = path / "report"
+    out.mkdir(exist_ok=True)
+    methods, sizes = spec["methods"], spec["sizes"]
+    cells: dict[tuple[str, int], RunData] = {}
+    for m in methods:
+        for n in sizes:
+            d = path / m / f"n{n}"
+            if (d / "generations.jsonl").exists():
+                cells[(m, n)] = load_run(d)
+    if not cells:
+        raise ValueError(f"{path} holds no finished sweep cells yet")
+    budget = max(c.cfg.run.sim_minutes for c in cells.values())
+    grid = np.linspace(0, budget, 61)
+    curves = {k: fitness_over_time(c, grid) for k, c in cells.items()}
+    if threshold is None:  # a level the best method reaches in most runs: 80 % of its final mean
+        finals = [np.nanmean(v[:, -1]) for v in curves.values()]
+        threshold = round(0.8 * max(finals), 1)
+
+    fig, axes = plt.subplots(1, len(methods), figsize=(4.2 * len(methods), 3.6), sharey=True, squeeze=False)
+    for ax, m in zip(axes[0], methods):
+        for i, n in enumerate(sizes):
+            if (m, n) in curves:
+                mean, half = _ci(curves[(m, n)])
+                ax.plot(grid, mean, color=f"C{i}", label=f"N={n}")
+                ax.fill_between(grid, mean - half, mean + half, color=f"C{i}", alpha=0.2)
+        ax.set(title=m, xlabel="simulated minutes", ylim=(0, 100))
+        ax.axhline(threshold, color="grey", lw=0.8, ls=":")
+    axes[0][0].set_ylabel("colony mean fitness (%), mean ± 95% CI")
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out / "learning.png", dpi=110)
+    plt.close(fig)
+
+    ttt = {k: time_to_threshold(v, grid, threshold) for k, v in curves.items()}
+    table = {}
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for i, m in enumerate(methods):
+        xs, med, lo, hi = [], [], [], []
+        for n in sizes:
+            if (m, n) not in ttt:
+                continue
+            t = ttt[(m, n)]
+            reached = t[~np.isnan(t)]
+            table[(m, n)] = {"reached": int(len(reached)), "runs": int(len(t)),
+                             "median_min": float(np.median(reached)) if len(reached) else None}
+            if len(reached):
+                xs.append(n)
+                med.append(np.median(reached))
+                lo.append(np.percentile(reached, 25))
+                hi.append(np.percentile(reached, 75))
+        if xs:
+            ax.errorbar(xs, med, yerr=[np.subtract(med, lo), np.subtract(hi, med)], marker="o", capsize=3,
+                        color=f"C{i}", label=m)
+    ax.set(xscale="log", xlabel="colony size N", ylabel=f"minutes to reach {threshold:.0f} % (median, IQR)")
+    ax.set_xticks(sizes, [str(n) for n in sizes])
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "time_to_threshold.png", dpi=110)
+    plt.close(fig)
+
+    ref = table.get(("single", 1)) or table.get(("pega", 1))
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    speed = {}
+    for i, m in enumerate(methods):
+        xs, ys = [], []
+        for n in sizes:
+            cell = table.get((m, n))
+            if ref and ref["median_min"] and cell and cell["median_min"]:
+                speed[(m, n)] = ref["median_min"] / cell["median_min"]
+                xs.append(n)
+                ys.append(speed[(m, n)])
+        if xs:
+            ax.plot(xs, ys, marker="o", color=f"C{i}", label=m)
+    ax.axhline(1, color="grey", lw=0.8)
+    ax.set(xscale="log", xlabel="colony size N", ylabel="speedup over one robot (time to threshold)")
+    ax.set_xticks(sizes, [str(n) for n in sizes])
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "speedup.png", dpi=110)
+    plt.close(fig)
+
+    inter = {k: interference(c) for k, c in cells.items()}
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
+    for i, m in enumerate(methods):
+        ns = [n for n in sizes if (m, n) in inter]
+        for ax, key, lab in zip(axes, ("collisions_per_robot_min", "crosstalk_per_robot_min", "mean_seek_s"),
+                                ("collisions per robot-minute", "IR frames lost to crosstalk per robot-minute",
+                                 "mean seek time (s)")):
+            ys = [inter[(m, n)][key] for n in ns]
+            if not all(np.isnan(ys)):
+                ax.plot(ns, ys, marker="o", color=f"C{i}", label=m)
+            ax.set(xscale="log", xlabel="colony size N", title=lab)
+            ax.set_xticks(sizes, [str(n) for n in sizes])
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "interference.png", dpi=110)
+    plt.close(fig)
+
+    lines = [f"# Sweep: {spec['task']}, sizes {sizes}, methods {methods}", "",
+             f"{spec['runs']} runs per cell, budget {budget:.1f} simulated minutes, "
+             + (f"density {spec['density']:.3g} robots/m²" if spec.get("density") else f"arena {spec['arena']}"),
+             "", f"Threshold: {threshold:.1f} % colony mean fitness.", "",
+             "| method | N | final fitness (mean ± 95% CI) | reached threshold | median minutes | speedup | "
+             "collisions/robot-min | crosstalk/robot-min | mean seek s | exchanges |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = []
+    for (m, n), c in sorted(cells.items(), key=lambda kv: (methods.index(kv[0][0]), kv[0][1])):
+        mean, half = _ci(curves[(m, n)])
+        t, it = table.get((m, n), {}), inter[(m, n)]
+        sp = speed.get((m, n))
+        row = {"method": m, "size": n, "final_mean": float(mean[-1]), "final_ci": float(half[-1]),
+               **t, "speedup": sp, **it}
+        rows.append(row)
+        cols = [m, str(n), f"{mean[-1]:.1f} ± {half[-1]:.1f}", f"{t.get('reached', 0)}/{t.get('runs', 0)}",
+                _num(t.get("median_min"), ".1f"), _num(sp, ".2f"), _num(it["collisions_per_robot_min"], ".2f"),
+                _num(it["crosstalk_per_robot_min"], ".2f"), _num(it["mean_seek_s"], ".1f"),
+                _num(it["exchange_rate"], ".2f")]
+        lines.append("| " + " | ".join(cols) + " |")
+    lines += ["", "![learning](learning.png)", "", "![time to threshold](time_to_threshold.png) "
+              "![speedup](speedup.png)", "", "![interference](interference.png)", ""]
+    (out / "summary.md").write_text("\n".join(lines))
+    summary = {"spec": spec, "threshold": threshold, "budget_min": budget, "cells": rows}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=lambda x: None) + "\n")
+    return summary

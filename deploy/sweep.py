@@ -1,0 +1,101 @@
+"""`pega sweep`: every combination of colony size and method, in one resumable directory tree.
+
+Layout: DIR/sweep.json (the arguments), DIR/<method>/n<size>/ (a run directory as `pega run`
+writes it). Every combination gets the same simulated-time budget, ``generations`` times the
+longest a PEGA generation can take (evaluation + seek budget), so fitness can be compared
+against simulated time; robots keep evolving until the budget ends.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+from pega_core.baselines import METHODS
+from services.config import ColonyConfig, ConfigError, load
+
+from .launcher import finished_runs, launch
+
+
+def parse_sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ConfigError(f"--sizes must be comma-separated integers, got {text!r}") from None
+    if not sizes or min(sizes) < 1:
+        raise ConfigError(f"--sizes must be positive integers, got {text!r}")
+    return sorted(set(sizes))
+
+
+def parse_methods(text: str) -> list[str]:
+    methods = [m.strip() for m in text.split(",") if m.strip()]
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        raise ConfigError(f"--method: unknown {', '.join(bad) or '(none)'}; known: {', '.join(METHODS)}")
+    return methods
+
+
+def parse_arena(text: str) -> tuple[float, float]:
+    try:
+        w, h = (float(x) for x in text.lower().replace("×", "x").split("x"))
+    except ValueError:
+        raise ConfigError(f"--arena must look like 4x4 (metres), got {text!r}") from None
+    if w <= 0 or h <= 0:
+        raise ConfigError(f"--arena must be positive, got {text!r}")
+    return w, h
+
+
+def combo_config(base: ColonyConfig, spec: dict, method: str, size: int) -> ColonyConfig:
+    """The configuration of one (method, size) cell of the sweep."""
+    b = base.brain
+    budget_min = spec["generations"] * (b.eval_s + b.seek_s) / 60.0
+    gens = math.ceil(budget_min * 60 / b.eval_s) + 1
+    world = base.world
+    if spec.get("arena"):
+        world = replace(world, arena_w=spec["arena"][0], arena_h=spec["arena"][1])
+    cfg = replace(base, world=world, brain=replace(b, method=method))
+    return cfg.with_run(task=spec["task"], robots=size, runs=spec["runs"], seed=spec["seed"],
+                        generations=gens, sim_minutes=round(budget_min, 6), transport=spec["transport"],
+                        density=spec.get("density") or 0.0, colony=f"sweep-{method}-{size}")
+
+
+def sweep(args, console) -> int:
+    """Run (or resume) the sweep described by ``args`` into ``args.out``."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    if args.density is not None and args.arena:
+        raise ConfigError("give --density or --arena, not both")
+    spec = {"task": args.task, "sizes": parse_sizes(args.sizes), "methods": parse_methods(args.method),
+            "runs": args.runs, "generations": args.generations, "seed": args.seed,
+            "transport": args.transport, "config": str(args.config) if args.config else None,
+            "density": None if args.arena else (args.density if args.density is not None else 2 / 9),
+            "arena": list(parse_arena(args.arena)) if args.arena else None}
+    base = load(args.config) if args.config else ColonyConfig()
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    spec_path = out / "sweep.json"
+    if spec_path.exists():
+        old = json.loads(spec_path.read_text())
+        if old != spec:
+            raise ConfigError(f"{out} holds a sweep with other arguments ({spec_path}); use another --out")
+    spec_path.write_text(json.dumps(spec, indent=2) + "\n")
+    cells = [(m, n) for m in spec["methods"] for n in spec["sizes"]]
+    total = len(cells) * spec["runs"]
+    done = sum(len(finished_runs(out / m / f"n{n}", spec["runs"])) for m, n in cells)
+    progress = Progress(TextColumn("[bold]sweep[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TimeElapsedColumn(), console=console, disable=args.quiet)
+    with progress:
+        bar = progress.add_task("", total=total, completed=done)
+        for method, size in cells:
+            cfg = combo_config(base, spec, method, size)
+            progress.update(bar, description=f"{method} n={size}")
+            d = out / method / f"n{size}"
+            summary = launch(cfg, d, jobs=args.jobs, resume=True)
+            if summary.get("failed_runs"):
+                console.print(f"[red]{method} n={size}: runs {summary['failed_runs']} failed[/]")
+            progress.update(bar, completed=sum(len(finished_runs(out / m / f"n{n}", spec["runs"]))
+                                               for m, n in cells))
+    console.print(f"sweep complete in {out}; `pega report {out}` draws it")
+    return 0
