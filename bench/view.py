@@ -14,7 +14,8 @@ Measures, in one run:
      attached (a separate process, headless, 30 fps cap, started before the colony so it also
      exercises "waiting for colony state"), alternated R times. ticks/s is the run's own figure
      from summary.json (the colony loop only). The view reports frames drawn, states received and
-     its CPU seconds. N = 8, 16.
+     its CPU seconds. N = 8, 16. The view runs at its default low priority (SCHED_IDLE);
+     --normal-too adds runs with `--priority normal` for comparison.
 Every process started is stopped by PID. Loopback only.
 """
 
@@ -101,20 +102,23 @@ def bench_render(n: int = 256, seconds: float = 3.0) -> dict:
             "live_frame_fps": round(live, 1), "state_bytes": len(payloads[0])}
 
 
-def _spawn_view(endpoint: str, colony: str, log: Path) -> subprocess.Popen:
+def _spawn_view(endpoint: str, colony: str, log: Path, priority: str) -> subprocess.Popen:
     env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy",
                PYTHONPATH=os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p))
     return subprocess.Popen([sys.executable, "-m", "deploy.cli", "view", "--connect", endpoint, "--colony", colony,
-                             "--fps", str(TARGET_FPS), "--report", "--exit-on-end", "--seconds", "600"],
+                             "--fps", str(TARGET_FPS), "--report", "--exit-on-end", "--seconds", "600",
+                             "--priority", priority],
                             stdout=subprocess.PIPE, stderr=open(log, "wb"), stdin=subprocess.DEVNULL, env=env)
 
 
-def colony_run(n: int, generations: int, with_view: bool, work: Path) -> dict:
-    colony = f"bv{n}{'v' if with_view else ''}"
+def colony_run(n: int, generations: int, view_priority: str | None, work: Path) -> dict:
+    """One colony run; ``view_priority`` None: no view, else `pega view --priority view_priority`."""
+    with_view = view_priority is not None
+    colony = f"bv{n}{view_priority or ''}"
     cfg = ColonyConfig().with_run(robots=n, generations=generations, seed=1, colony=colony)
     out = Path(tempfile.mkdtemp(prefix=f"{colony}-", dir=work))
     endpoint = bus.free_endpoint()
-    viewer = _spawn_view(endpoint, colony, out / "view.log") if with_view else None
+    viewer = _spawn_view(endpoint, colony, out / "view.log", view_priority) if with_view else None
     try:
         summary = launch(cfg, out, listen=endpoint)
         report = None
@@ -134,7 +138,7 @@ def colony_run(n: int, generations: int, with_view: bool, work: Path) -> dict:
                 viewer.kill()
                 viewer.wait()
     run = summary["runs"][0]
-    res = {"robots": n, "view": with_view, "ticks": run["ticks"], "wall_s": run["wall_s"],
+    res = {"robots": n, "view": view_priority or "none", "ticks": run["ticks"], "wall_s": run["wall_s"],
            "ticks_per_s": run["ticks_per_s"], "end": run["end"]}
     if report:
         res["view_frames"] = report["frames"]
@@ -149,6 +153,8 @@ def main() -> int:
     p.add_argument("--quick", action="store_true", help="shorter runs (noisier)")
     p.add_argument("--repeats", type=int, default=None, help="alternations of without/with view (default 3, quick 1)")
     p.add_argument("--json", type=Path, help="also write the results here")
+    p.add_argument("--normal-too", action="store_true",
+                   help="also measure a view at normal priority (`pega view --priority normal`)")
     args = p.parse_args()
     repeats = args.repeats or (1 if args.quick else 3)
     gens = {8: 3, 16: 2} if args.quick else {8: 10, 16: 5}
@@ -158,27 +164,34 @@ def main() -> int:
     print(f"render N=256 {WINDOW[0]}x{WINDOW[1]}: {r['render_fps']} fps render only, "
           f"{r['live_frame_fps']} fps decode+render+flip (target >= {TARGET_FPS:g})", flush=True)
     out["colony"] = []
+    variants = ["none", "low"] + (["normal"] if args.normal_too else [])
     with tempfile.TemporaryDirectory(prefix="pega-bench-view-") as tmp:
         for n, g in gens.items():
             rows = []
             for k in range(repeats):
-                for with_view in ((False, True) if k % 2 == 0 else (True, False)):
-                    res = colony_run(n, g, with_view, Path(tmp))
+                order = variants[k % len(variants):] + variants[:k % len(variants)]
+                for variant in order:
+                    res = colony_run(n, g, None if variant == "none" else variant, Path(tmp))
                     rows.append(res)
                     extra = (f"  view: {res.get('view_fps')} fps, {res.get('view_states')} states, "
-                             f"{res.get('view_cpu_cores')} cores") if with_view else ""
-                    print(f"  N={n:<3} {'with view   ' if with_view else 'without view'} ticks={res['ticks']} "
-                          f"{res['ticks_per_s']:8.1f} ticks/s{extra}", flush=True)
-            base = statistics.mean(x["ticks_per_s"] for x in rows if not x["view"])
-            viewed = statistics.mean(x["ticks_per_s"] for x in rows if x["view"])
-            slow = 1 - viewed / base if base else None
+                             f"{res.get('view_cpu_cores')} cores") if variant != "none" else ""
+                    label = "no view" if variant == "none" else f"view ({variant} priority)"
+                    print(f"  N={n:<3} {label:<24} ticks={res['ticks']} {res['ticks_per_s']:8.1f} ticks/s{extra}",
+                          flush=True)
+            base = statistics.mean(x["ticks_per_s"] for x in rows if x["view"] == "none")
             summary = {"robots": n, "generations": g, "repeats": repeats, "ticks_per_s_without": round(base, 1),
-                       "ticks_per_s_with": round(viewed, 1), "slowdown": round(slow, 4) if slow is not None else None,
-                       "view_fps": statistics.mean(x.get("view_fps") or 0 for x in rows if x["view"]),
                        "runs": rows}
+            for variant in variants[1:]:
+                viewed = statistics.mean(x["ticks_per_s"] for x in rows if x["view"] == variant)
+                slow = 1 - viewed / base
+                summary[f"ticks_per_s_with_{variant}"] = round(viewed, 1)
+                summary[f"slowdown_{variant}"] = round(slow, 4)
+                summary[f"view_fps_{variant}"] = round(statistics.mean(
+                    x.get("view_fps") or 0 for x in rows if x["view"] == variant), 1)
+                print(f"N={n}: {base:.1f} ticks/s without a view, {viewed:.1f} with one ({variant} priority, "
+                      f"{summary[f'view_fps_{variant}']} fps): slowdown {100 * slow:.1f}% "
+                      f"(limit {100 * MAX_SLOWDOWN:.0f}%)", flush=True)
             out["colony"].append(summary)
-            print(f"N={n}: {base:.1f} ticks/s without a view, {viewed:.1f} with one: slowdown "
-                  f"{100 * slow:.1f}% (limit {100 * MAX_SLOWDOWN:.0f}%)", flush=True)
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0

@@ -66,6 +66,8 @@ def _common_run_options(p, runs_default="1") -> None:
     p.add_argument("--quiet", action="store_true", help="no live progress")
     p.add_argument("--record", type=nonneg_int, metavar="K",
                    help="record the world state every K ticks into runs/NNN/states.msgpack (for replay)")
+    p.add_argument("--remote-ids", metavar="IDS",
+                   help="zenoh: robots (0-3, all) that other hosts run with `pega robots`; not started here")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")
     g.add_argument("--connect", type=endpoint, help="use an existing router instead of embedding one")
@@ -122,6 +124,13 @@ def build_parser() -> Parser:
     sw.add_argument("--jobs", type=positive_int, default=2)
     sw.add_argument("--quiet", action="store_true")
 
+    rb = sub.add_parser("robots", help="run some robot processes here for a colony whose world is elsewhere",
+                        description="Join a colony launched on another host with `pega run --remote-ids`.")
+    rb.add_argument("--connect", type=endpoint, required=True, help="the router, e.g. tcp/HOST:7447")
+    rb.add_argument("--colony", type=colony_name, default="default")
+    rb.add_argument("--ids", required=True, help="robot ids to run here: 0-3, 0-1,4 or all")
+    rb.add_argument("--idle", type=float, default=10.0, help="give up after this many seconds without a run")
+
     m = sub.add_parser("monitor", help="watch a running colony (subscribes only)")
     m.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447")
     m.add_argument("--colony", type=colony_name, default="default")
@@ -160,8 +169,15 @@ def run_with_progress(cfg: ColonyConfig, out: Path, args, console) -> tuple[dict
     try:
         if live:
             live.start()
+        remote = frozenset()
+        if getattr(args, "remote_ids", None):
+            from .robots import parse_ids
+
+            if cfg.run.transport != "zenoh":
+                raise ConfigError("--remote-ids needs --transport zenoh")
+            remote = frozenset(parse_ids(args.remote_ids, cfg.run.robots))
         return launch(cfg, out, listen=getattr(args, "listen", None), connect=getattr(args, "connect", None),
-                      jobs=args.jobs, view=view), False
+                      jobs=args.jobs, view=view, remote_ids=remote), False
     except KeyboardInterrupt:
         return json.loads((out / "summary.json").read_text()), True
     finally:
@@ -253,6 +269,12 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_report(args)
         if args.command == "reproduce":
             return cmd_reproduce(args)
+        if args.command == "robots":
+            from .robots import parse_ids, robots_main
+
+            parse_ids(args.ids, robots=1 << 30)
+            return robots_main(args.connect, args.colony, args.ids, args.idle,
+                               lambda msg: print(f"pega robots: {msg}", file=sys.stderr))
         if args.command == "sweep":
             from rich.console import Console
 

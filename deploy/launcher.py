@@ -76,10 +76,13 @@ class ZenohColony:
     """
 
     def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view,
-                 lanes: int = 1):
+                 lanes: int = 1, remote_ids: frozenset[int] = frozenset()):
         from services import bus, keys, wire
 
         self.cfg, self.out, self.view, self.lanes = cfg, out, view, lanes
+        self.remote_ids = remote_ids
+        self.current_run: dict[int, int] = {}
+        self.finished = False
         self.endpoint = connect or listen or bus.free_endpoint()
         self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint)
         n_bits = get_task(cfg.run.task).layout.n_bits
@@ -97,6 +100,11 @@ class ZenohColony:
                 pass
 
         self.subs = []
+        cfg_text = to_toml(cfg)
+        for lane in range(lanes):
+            def on_query(query, lane=lane):
+                query.reply(query.key_expr, wire.encode_config(cfg_text, self.current_run.get(lane), self.finished))
+            self.subs.append(self.session.declare_queryable(keys.config(self.lane_name(lane)), on_query))
         if view is not None:
             for lane in range(lanes):
                 name = self.lane_name(lane)
@@ -117,8 +125,9 @@ class ZenohColony:
         logs = self.out / "logs"
         world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run))],
                       logs / f"world-{run:03d}.log")
+        self.current_run[lane] = run
         robots = [spawn("services.robot_node", [*common, "--id", str(i)], logs / f"robot-{i:03d}-{run:03d}.log")
-                  for i in range(self.cfg.run.robots)]
+                  for i in range(self.cfg.run.robots) if i not in self.remote_ids]
         with self._lock:
             self.running[lane] = (world, robots)
             self.world, self.robots = world, robots
@@ -138,6 +147,7 @@ class ZenohColony:
         return rc
 
     def close(self) -> None:
+        self.finished = True
         stop_all(self.procs)
         for s in self.subs:
             s.undeclare()
@@ -162,7 +172,7 @@ def finished_runs(out: Path, runs: int) -> set[int]:
 
 
 def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
-           jobs: int = 1, view=None, resume: bool = False) -> dict:
+           jobs: int = 1, view=None, resume: bool = False, remote_ids: frozenset[int] = frozenset()) -> dict:
     """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through.
 
     With ``resume``, runs that already finished in ``out`` (same configuration) are not redone.
@@ -195,7 +205,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
                 run_inproc_one(to_toml(cfg), r, str(out), view)
         else:
             lanes = max(1, min(jobs, len(todo)))
-            colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes)
+            colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes, remote_ids=remote_ids)
 
             def lane_worker(lane: int) -> None:
                 for r in todo[lane::lanes]:

@@ -862,17 +862,34 @@ def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.
         return
 
 
+def lower_priority() -> str:
+    """Let this process (and the threads it starts afterwards) use only CPU the colony leaves:
+    SCHED_IDLE on Linux, else nice 19. Returns what was applied."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        return "SCHED_IDLE"
+    except (AttributeError, OSError):
+        pass
+    try:
+        os.nice(19)
+        return "nice 19"
+    except (AttributeError, OSError):
+        return "normal"
+
+
 def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
              seconds: float | None = None, exit_on_end: bool = False, snapshot: Path | None = None,
-             report: bool = False) -> int:
+             report: bool = False, low_priority: bool = True) -> int:
     """`pega view`: a window on a running colony (subscribes only). Returns an exit code.
 
     Starts before the colony exists (retries the router, shows "waiting for colony state"), keeps
     the last frame when the colony ends ("ended"); ``exit_on_end`` closes it then instead, and
     ``snapshot`` saves the last frame shown as PNG on exit; ``report`` prints frames drawn,
-    states received and the CPU time used, as one JSON line on exit."""
+    states received and the CPU time used, as one JSON line on exit. With ``low_priority`` (the
+    default) the view runs under SCHED_IDLE, so it never takes a core from the colony's lockstep."""
     import signal
 
+    priority = lower_priority() if low_priority else "normal"  # first: threads started later inherit it
     model = LiveModel()
     options = ViewOptions(title=f"colony {colony}")
     stop = threading.Event()
@@ -921,7 +938,7 @@ def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
 
             wall = time.monotonic() - t0
             print(json.dumps({"frames": frames, "states": model.states_seen, "wall_s": round(wall, 3),
-                              "cpu_s": round(time.process_time() - cpu0, 3)}), flush=True)
+                              "cpu_s": round(time.process_time() - cpu0, 3), "priority": priority}), flush=True)
         signal.signal(signal.SIGTERM, previous)
         session = holder.get("session")
         if session is not None:

@@ -51,6 +51,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--seconds", type=_positive_float, help="close after this many seconds (default: until q)")
     v.add_argument("--exit-on-end", action="store_true", help="close when the colony's run ends")
     v.add_argument("--snapshot", type=Path, metavar="PNG", help="save the last frame shown as PNG on exit")
+    v.add_argument("--priority", choices=("low", "normal"), default="low",
+                   help="low (default): run under SCHED_IDLE (Linux; else nice 19) so the view only uses "
+                        "CPU the colony leaves")
     v.add_argument("--report", action="store_true",
                    help="print frames drawn, states received and CPU seconds (one JSON line) on exit")
 
@@ -89,7 +92,8 @@ def run(args: argparse.Namespace) -> int | None:
 
         try:
             return view.run_live(args.connect, args.colony, size=args.size, fps=args.fps, seconds=args.seconds,
-                                 exit_on_end=args.exit_on_end, snapshot=args.snapshot, report=args.report)
+                                 exit_on_end=args.exit_on_end, snapshot=args.snapshot, report=args.report,
+                                 low_priority=args.priority == "low")
         except view.WindowError as exc:
             return _fail("view", str(exc)) - 1
     if args.command == "replay":

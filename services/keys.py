@@ -8,6 +8,9 @@ Per robot K (only robot K publishes its act/status/liveliness; only the world pu
 World:
     pega/<c>/world/state         world -> anyone, throttled (~30 Hz wall time): poses, phases, rate
     pega/<c>/world/end           world -> everyone, once: the run is over
+Launcher:
+    pega/<c>/world/config        queryable: the colony's configuration and current run, for robot
+                                 processes started on other hosts (`pega robots`)
 """
 
 from __future__ import annotations
@@ -56,6 +59,10 @@ def state(colony: str) -> str:
 
 def end(colony: str) -> str:
     return f"{_base(colony)}/world/end"
+
+
+def config(colony: str) -> str:
+    return f"{_base(colony)}/world/config"
 
 
 _ROBOT_KEY = re.compile(r"^pega/[^/]+/(?:alive/)?robot/(\d+)(?:/[a-z]+)?$")

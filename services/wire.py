@@ -183,3 +183,18 @@ def decode_end(raw: bytes) -> dict:
     obj = _unpack(raw)
     _field(obj, "run", int)
     return obj
+
+
+# -- config: launcher -> remote robot hosts (query reply) ---------------------------------------
+def encode_config(toml_text: str, run: int | None, finished: bool) -> bytes:
+    """{toml: the colony config, run: the run now starting or going on (nil: none yet), finished}."""
+    return _pack({"toml": toml_text, "run": run, "finished": finished})
+
+
+def decode_config(raw: bytes) -> dict:
+    obj = _unpack(raw)
+    _field(obj, "toml", str)
+    if obj.get("run") is not None:
+        _field(obj, "run", int)
+    _field(obj, "finished", bool)
+    return obj

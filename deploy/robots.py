@@ -1,0 +1,94 @@
+"""`pega robots`: run some of a colony's robot processes on this host, for a world elsewhere.
+
+Asks the launcher (over the router at --connect) for the colony's configuration and current run,
+starts one robot process per id for that run, waits for them to leave (they exit on the world's
+end), and repeats for the following runs until the launcher says the colony is finished or goes
+quiet for --idle seconds.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from services.config import ConfigError
+
+
+def parse_ids(text: str, robots: int | None = None) -> list[int]:
+    """'3', '0-3', '0-1,4-5' or 'all' (needs ``robots``) -> sorted ids."""
+    if text == "all":
+        if robots is None:
+            raise ConfigError("--ids all needs the colony size")
+        return list(range(robots))
+    ids: set[int] = set()
+    try:
+        for part in text.split(","):
+            a, _, b = part.strip().partition("-")
+            lo, hi = int(a), int(b) if b else int(a)
+            if lo < 0 or hi < lo:
+                raise ValueError
+            ids.update(range(lo, hi + 1))
+    except ValueError:
+        raise ConfigError(f"--ids must look like 0-3 or 0-1,4 (got {text!r})") from None
+    return sorted(ids)
+
+
+def query_config(session, colony: str) -> dict | None:
+    from services import keys, wire
+
+    for reply in session.get(keys.config(colony), timeout=2.0):
+        if reply.ok is not None:
+            try:
+                return wire.decode_config(reply.ok.payload.to_bytes())
+            except wire.BadMessage:
+                continue
+    return None
+
+
+def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log) -> int:
+    from services import bus
+    from services.config import from_dict
+
+    from .launcher import spawn, stop_all
+
+    import tomllib
+
+    last_run, served, quiet_since = None, 0, time.monotonic()
+    workdir = Path(tempfile.mkdtemp(prefix="pega-robots-"))
+    with bus.open_client(connect) as session:
+        while True:
+            info = query_config(session, colony)
+            now = time.monotonic()
+            if info is None or info["finished"] or info["run"] is None or info["run"] == last_run:
+                if info is not None and info["finished"]:
+                    break
+                if info is not None:
+                    quiet_since = now
+                if now - quiet_since > idle_s:
+                    if served == 0:
+                        log(f"no colony {colony!r} answered at {connect} for {idle_s:.0f} s")
+                        return 1
+                    break
+                time.sleep(0.3)
+                continue
+            quiet_since = now
+            cfg = from_dict(tomllib.loads(info["toml"]))
+            ids = parse_ids(ids_text, cfg.run.robots)
+            if max(ids) >= cfg.run.robots:
+                raise ConfigError(f"--ids {ids_text}: colony {colony!r} has robots 0..{cfg.run.robots - 1}")
+            cfg_path = workdir / "config.toml"
+            cfg_path.write_text(info["toml"])
+            run = info["run"]
+            log(f"run {run}: starting robots {ids_text} of colony {colony}")
+            procs = [spawn("services.robot_node", ["--config", str(cfg_path), "--run", str(run), "--connect",
+                                                   connect, "--colony", colony, "--id", str(i)],
+                           workdir / f"robot-{i:03d}-{run:03d}.log") for i in ids]
+            try:
+                for p in procs:
+                    p.wait()
+            finally:
+                stop_all(procs)
+            last_run, served = run, served + 1
+    log(f"done: served {served} run(s); logs in {workdir}")
+    return 0
