@@ -66,6 +66,8 @@ def _common_run_options(p, runs_default="1") -> None:
     p.add_argument("--quiet", action="store_true", help="no live progress")
     p.add_argument("--record", type=nonneg_int, metavar="K",
                    help="record the world state every K ticks into runs/NNN/states.msgpack (for replay)")
+    p.add_argument("--restart-dead", action="store_true",
+                   help="zenoh: restart a robot process that crashes, from its state file")
     p.add_argument("--remote-ids", metavar="IDS",
                    help="zenoh: robots (0-3, all) that other hosts run with `pega robots`; not started here")
     g = p.add_mutually_exclusive_group()
@@ -177,7 +179,8 @@ def run_with_progress(cfg: ColonyConfig, out: Path, args, console) -> tuple[dict
                 raise ConfigError("--remote-ids needs --transport zenoh")
             remote = frozenset(parse_ids(args.remote_ids, cfg.run.robots))
         return launch(cfg, out, listen=getattr(args, "listen", None), connect=getattr(args, "connect", None),
-                      jobs=args.jobs, view=view, remote_ids=remote), False
+                      jobs=args.jobs, view=view, remote_ids=remote,
+                      restart_dead=getattr(args, "restart_dead", False)), False
     except KeyboardInterrupt:
         return json.loads((out / "summary.json").read_text()), True
     finally:

@@ -76,11 +76,13 @@ class ZenohColony:
     """
 
     def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view,
-                 lanes: int = 1, remote_ids: frozenset[int] = frozenset()):
+                 lanes: int = 1, remote_ids: frozenset[int] = frozenset(), restart_dead: bool = False):
         from services import bus, keys, wire
 
         self.cfg, self.out, self.view, self.lanes = cfg, out, view, lanes
         self.remote_ids = remote_ids
+        self.restart_dead = restart_dead
+        self.restarts = 0
         self.current_run: dict[int, int] = {}
         self.finished = False
         self.endpoint = connect or listen or bus.free_endpoint()
@@ -111,6 +113,7 @@ class ZenohColony:
                 self.subs += [self.session.declare_subscriber(keys.all_status(name), on_status),
                               self.session.declare_subscriber(keys.state(name), on_state)]
         self.running: dict[int, tuple[subprocess.Popen, list[subprocess.Popen]]] = {}
+        self._common: dict[int, list[str]] = {}
         self.procs: list[subprocess.Popen] = []
         self._lock = threading.Lock()
 
@@ -126,17 +129,49 @@ class ZenohColony:
         world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run))],
                       logs / f"world-{run:03d}.log")
         self.current_run[lane] = run
-        robots = [spawn("services.robot_node", [*common, "--id", str(i)], logs / f"robot-{i:03d}-{run:03d}.log")
-                  for i in range(self.cfg.run.robots) if i not in self.remote_ids]
+        self._common[lane] = common
+        robots = [self._spawn_robot(lane, run, i) for i in range(self.cfg.run.robots) if i not in self.remote_ids]
         with self._lock:
             self.running[lane] = (world, robots)
             self.world, self.robots = world, robots
-            self.procs = [p for w, rs in self.running.values() for p in (w, *rs)]
+            self._refresh_procs()
+
+    def state_path(self, run: int, robot: int) -> Path:
+        """Robot ``robot``'s non-volatile memory in run ``run``."""
+        return run_dir(self.out, run) / "state" / f"robot-{robot:03d}.state"
+
+    def _spawn_robot(self, lane: int, run: int, robot: int, resume: bool = False) -> subprocess.Popen:
+        args = [*self._common[lane], "--id", str(robot), "--state", str(self.state_path(run, robot))]
+        return spawn("services.robot_node", [*args, "--resume"] if resume else args,
+                     self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log")
+
+    def _refresh_procs(self) -> None:
+        self.procs = [p for w, rs in self.running.values() for p in (w, *rs)]
+
+    def _restart_crashed(self, lane: int) -> None:
+        """--restart-dead: start again, from its state file, every robot process that crashed."""
+        world, robots = self.running[lane]
+        run = self.current_run[lane]
+        ids = [i for i in range(self.cfg.run.robots) if i not in self.remote_ids]
+        for k, p in enumerate(robots):
+            if p.poll() is not None and p.returncode != 0 and world.poll() is None:
+                resume = self.state_path(run, ids[k]).exists()
+                robots[k] = self._spawn_robot(lane, run, ids[k], resume=resume)
+                self.restarts += 1
+        with self._lock:
+            self._refresh_procs()
 
     def wait_run(self, lane: int = 0) -> int:
         """Wait for the lane's world to finish, then for its robots to leave; the world's exit code."""
         world, robots = self.running[lane]
-        rc = world.wait()
+        while True:
+            try:
+                rc = world.wait(0.2)
+                break
+            except subprocess.TimeoutExpired:
+                if self.restart_dead:
+                    self._restart_crashed(lane)
+        world, robots = self.running[lane]
         deadline = time.monotonic() + 10.0
         for p in robots:
             try:
@@ -172,7 +207,8 @@ def finished_runs(out: Path, runs: int) -> set[int]:
 
 
 def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
-           jobs: int = 1, view=None, resume: bool = False, remote_ids: frozenset[int] = frozenset()) -> dict:
+           jobs: int = 1, view=None, resume: bool = False, remote_ids: frozenset[int] = frozenset(),
+           restart_dead: bool = False) -> dict:
     """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through.
 
     With ``resume``, runs that already finished in ``out`` (same configuration) are not redone.
@@ -189,6 +225,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
     runs = cfg.run.runs
     todo = [r for r in range(runs) if r not in skip]
     failed = []
+    colony = None
     try:
         if cfg.run.transport == "inproc" and jobs > 1:
             text = to_toml(cfg)
@@ -205,7 +242,8 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
                 run_inproc_one(to_toml(cfg), r, str(out), view)
         else:
             lanes = max(1, min(jobs, len(todo)))
-            colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes, remote_ids=remote_ids)
+            colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes, remote_ids=remote_ids,
+                                 restart_dead=restart_dead)
 
             def lane_worker(lane: int) -> None:
                 for r in todo[lane::lanes]:
@@ -229,5 +267,6 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         summary["wall_s"] = round(time.perf_counter() - t0, 3)
         summary["transport"] = cfg.run.transport
         summary["failed_runs"] = failed
+        summary["restarts"] = colony.restarts if colony is not None else 0
         write_json_atomic(out / "summary.json", summary)
     return summary

@@ -6,6 +6,7 @@ the same sequence of senses gives the same commands and records.
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,23 @@ class Brain:
         self._genes: list[tuple[int, int]] = []
         self._reset_exchange()
         self.fitness: float | None = None
+
+    # -- non-volatile memory -------------------------------------------------------------------
+    def snapshot(self) -> bytes:
+        """Everything the firmware holds — both strings with fitness, generation, phase, counters
+        and the generator's state — as bytes; ``Brain.restore`` gives an identical brain."""
+        return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def restore(data: bytes, robot_id: int, cfg: BrainConfig) -> "Brain":
+        """A brain from ``snapshot`` bytes; ValueError if they belong to another robot or config."""
+        try:
+            brain = pickle.loads(data)
+        except Exception as exc:
+            raise ValueError(f"unreadable robot state: {exc}") from None
+        if not isinstance(brain, Brain) or brain.id != robot_id or brain.cfg != cfg:
+            raise ValueError(f"the state belongs to another robot or configuration (robot {getattr(brain, 'id', '?')})")
+        return brain
 
     # -- helpers -------------------------------------------------------------------------------
     def _reset_exchange(self) -> None:

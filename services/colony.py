@@ -31,6 +31,9 @@ class Transport(Protocol):
     def take_dead(self) -> list[int]:
         """Robots found dead since the last call."""
 
+    def take_rejoined(self) -> list[int]:
+        """Dead robots that came back since the last call."""
+
     def counters(self) -> dict:
         """Transport counters for the summary (dropped messages by kind, deadlines missed...)."""
 
@@ -84,6 +87,8 @@ def run_colony(
     while True:
         for rid in transport.take_dead():
             world.kill(rid)
+        for rid in transport.take_rejoined():
+            world.revive(rid)
         active = world.alive - finished
         if not active:
             break

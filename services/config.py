@@ -43,6 +43,7 @@ class RunConfig:
     sim_minutes: float = 0.0
     density: float = 0.0
     join_timeout_s: float = 60.0
+    lease_ms: int = 1500
     max_ticks: int = 0
 
     def validate(self) -> None:
@@ -64,6 +65,8 @@ class RunConfig:
             raise ConfigError(f"run.density must be >= 0, got {self.density}")
         if self.record_every < 0:
             raise ConfigError(f"run.record_every must be >= 0, got {self.record_every}")
+        if self.lease_ms < 200:
+            raise ConfigError(f"run.lease_ms must be >= 200, got {self.lease_ms}")
         if self.max_ticks < 0:
             raise ConfigError(f"run.max_ticks must be >= 0, got {self.max_ticks}")
         try:

@@ -30,5 +30,8 @@ class InprocTransport:
     def take_dead(self) -> list[int]:
         return []
 
+    def take_rejoined(self) -> list[int]:
+        return []
+
     def counters(self) -> dict:
         return {}

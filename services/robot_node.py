@@ -14,6 +14,7 @@ import signal
 import sys
 import threading
 from dataclasses import replace
+from pathlib import Path
 
 from pega_core.brain import Brain
 from pega_core.seeds import robot_rng
@@ -28,8 +29,10 @@ log = logging.getLogger("pega.robot")
 class RobotNode:
     """The sense -> brain -> act adapter of one robot (Zenoh callbacks call ``on_sense``)."""
 
-    def __init__(self, session, colony: str, robot: int, run: int, brain: Brain):
+    def __init__(self, session, colony: str, robot: int, run: int, brain: Brain,
+                 state_path: Path | None = None):
         self.robot, self.run, self.brain = robot, run, brain
+        self.state_path = state_path
         self.pid = os.getpid()
         self.drops = DropCounter(log)
         self.last_tick = -1
@@ -58,6 +61,8 @@ class RobotNode:
                 cmd, rec = self.brain.step(sense)
                 if rec is not None:
                     rec = replace(rec, pid=self.pid, run=self.run)
+                if rec is not None and self.state_path is not None:
+                    save_state(self.state_path, self.brain)  # before anyone learns of the record
                 self.act_pub.put(wire.encode_act(self.robot, sense.tick, cmd, rec))
                 if rec is not None:
                     self.status_pub.put(wire.encode_status(rec))
@@ -78,18 +83,43 @@ class RobotNode:
             s.undeclare()
 
 
+def save_state(path: Path, brain: Brain) -> None:
+    """The robot's non-volatile memory: written atomically (temporary file, fsync, rename)."""
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "wb") as f:
+        f.write(brain.snapshot())
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = node_parser("pega robot", "Run one robot process of a colony.")
     p.add_argument("--id", type=int, required=True, help="robot id, 0..robots-1")
+    p.add_argument("--state", type=Path, help="the robot's state file, rewritten at every generation end")
+    p.add_argument("--resume", action="store_true", help="start from the state file instead of a new string")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format=f"%(asctime)s robot {args.id}: %(message)s")
     cfg, colony = load_node(args, "pega robot")
     if not 0 <= args.id < cfg.run.robots:
         print(f"pega robot: --id must be in 0..{cfg.run.robots - 1}, got {args.id}", file=sys.stderr)
         return 2
-    brain = Brain(args.id, cfg.brain, robot_rng(cfg.run.seed, args.run, args.id))
-    with bus.open_client(args.connect) as session:
-        node = RobotNode(session, colony, args.id, args.run, brain)
+    if args.resume and not (args.state and args.state.exists()):
+        print(f"pega robot: --resume needs an existing --state file, got {args.state}", file=sys.stderr)
+        return 2
+    if args.resume:
+        try:
+            brain = Brain.restore(args.state.read_bytes(), args.id, cfg.brain)
+        except ValueError as exc:
+            print(f"pega robot: {args.state}: {exc}", file=sys.stderr)
+            return 2
+        log.warning("resumed from %s at generation %d", args.state, brain.generation)
+    else:
+        brain = Brain(args.id, cfg.brain, robot_rng(cfg.run.seed, args.run, args.id))
+    if args.state:
+        args.state.parent.mkdir(parents=True, exist_ok=True)
+    with bus.open_client(args.connect, lease_ms=cfg.run.lease_ms) as session:
+        node = RobotNode(session, colony, args.id, args.run, brain, args.state)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: node.done.set())
         node.done.wait()

@@ -51,6 +51,9 @@ class ZenohTransport:
         self.alive: set[int] = set()
         self.joined: set[int] = set()
         self._dead_new: list[int] = []
+        self._rejoined_new: list[int] = []
+        self.deaths = 0
+        self.rejoins = 0
         self.tick = -1
         self.waiting: set[int] = set()
         self.replies: dict[int, tuple[Command, GenerationRecord | None]] = {}
@@ -74,9 +77,15 @@ class ZenohTransport:
                 if rid not in self.joined:
                     self.joined.add(rid)
                     self.alive.add(rid)
+                elif rid not in self.alive:
+                    self.alive.add(rid)
+                    self._rejoined_new.append(rid)
+                    self.rejoins += 1
+                    log.warning("robot %d rejoined during tick %d", rid, self.tick)
             elif rid in self.alive:
                 self.alive.discard(rid)
                 self._dead_new.append(rid)
+                self.deaths += 1
                 log.warning("robot %d died (liveliness token gone) during tick %d", rid, self.tick)
             self.cond.notify_all()
 
@@ -146,8 +155,14 @@ class ZenohTransport:
             out, self._dead_new = self._dead_new, []
             return out
 
+    def take_rejoined(self) -> list[int]:
+        with self.cond:
+            out, self._rejoined_new = self._rejoined_new, []
+            return out
+
     def counters(self) -> dict:
-        return {"dropped": dict(self.drops.counts), "deadlines_missed": self.deadlines_missed}
+        return {"dropped": dict(self.drops.counts), "deadlines_missed": self.deadlines_missed,
+                "deaths": self.deaths, "rejoins": self.rejoins}
 
     def close(self) -> None:
         for sub in self._subs:

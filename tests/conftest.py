@@ -77,7 +77,7 @@ class StatusTap:
 
 
 @contextmanager
-def zenoh_colony(cfg: ColonyConfig, out: Path, reaper: list[int], listen: str | None = None):
+def zenoh_colony(cfg: ColonyConfig, out: Path, reaper: list[int], listen: str | None = None, **kw):
     """A ZenohColony (router embedded here) writing into ``out``, with a StatusTap on it.
 
     Yields (colony, tap, start): call ``start()`` to launch run 0; the processes are closed at exit.
@@ -86,7 +86,7 @@ def zenoh_colony(cfg: ColonyConfig, out: Path, reaper: list[int], listen: str | 
 
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.toml").write_text(to_toml(cfg))
-    colony = ZenohColony(cfg, out, listen, None, view=None)
+    colony = ZenohColony(cfg, out, listen, None, view=None, **kw)
     try:
         tap = StatusTap(colony.session, cfg.run.colony, get_task(cfg.run.task).layout.n_bits)
 
@@ -94,6 +94,27 @@ def zenoh_colony(cfg: ColonyConfig, out: Path, reaper: list[int], listen: str | 
             colony.start_run(0)
             reaper.extend(p.pid for p in colony.procs)
 
+        colony.reap = lambda: reaper.extend(p.pid for p in colony.procs)
+
         yield colony, tap, start
     finally:
         colony.close()
+
+
+class StateTap:
+    """Subscribes to a colony's world/state; lets a test wait for a state matching a predicate."""
+
+    def __init__(self, session, colony: str):
+        self.cond = threading.Condition()
+        self.last: dict = {}
+        self.sub = session.declare_subscriber(keys.state(colony), self._on)
+
+    def _on(self, sample):
+        snap = wire.decode_state(sample.payload.to_bytes())
+        with self.cond:
+            self.last = snap
+            self.cond.notify_all()
+
+    def wait_for(self, pred, timeout=60.0) -> bool:
+        with self.cond:
+            return self.cond.wait_for(lambda: bool(self.last) and pred(self.last), timeout)
