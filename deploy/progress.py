@@ -53,19 +53,24 @@ class ColonyView:
             last, state = dict(self.last), dict(self.state)
         phases = {r[0]: r[4] for r in state.get("robots", [])}
         dead = set(state.get("dead", []))
+        c = state.get("counters") or {}
+        dropped = c.get("dropped") or {}
+        health = (f"deaths {c.get('deaths', 0)}  rejoins {c.get('rejoins', 0)}  "
+                  f"deadlines missed {c.get('deadlines_missed', 0)}  dropped "
+                  + (", ".join(f"{k} {v}" for k, v in sorted(dropped.items())) or "0"))
         t = Table(title=f"tick {state.get('tick', 0)}  sim {state.get('t_sim', 0):.0f} s  "
-                        f"{state.get('tps', 0):.0f} ticks/s", expand=False)
-        for col in ("robot", "gen", "state", "fitness", "best", "last event", "partner"):
-            t.add_column(col, justify="right" if col in ("gen", "fitness", "best") else "left")
+                        f"{state.get('tps', 0):.0f} ticks/s", caption=health, expand=False)
+        for col in ("robot", "gen", "state", "fitness", "best", "last event", "partner", "retx"):
+            t.add_column(col, justify="right" if col in ("gen", "fitness", "best", "retx") else "left")
         for rid in range(self.robots):
             rec = last.get(rid)
             st = "dead" if rid in dead else PHASE_NAMES.get(phases.get(rid, -1), "-")
             if rec is None:
-                t.add_row(str(rid), "0", st, "-", "-", "-", "-")
+                t.add_row(str(rid), "0", st, "-", "-", "-", "-", "-")
             else:
                 t.add_row(str(rid), str(rec.generation + 1), st, f"{rec.fitness:5.1f}",
                           f"{rec.best_fitness:5.1f}", rec.event,
-                          "-" if rec.partner is None else str(rec.partner))
+                          "-" if rec.partner is None else str(rec.partner), str(rec.retransmits))
         return t
 
     def renderable(self):

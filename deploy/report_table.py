@@ -23,4 +23,6 @@ def print_summary(summary: dict, out: Path, console) -> None:
                   _f(s["final_best_mean"]), str(s["world"]["deaths"]), str(dropped))
     console.print(t)
     console.print("F 1-5 / F -5: mean fitness of the first / last 5 generations; best: mean final best")
+    if summary.get("restarts"):
+        console.print(f"robot processes restarted: {summary['restarts']}")
     console.print(f"wall time {summary.get('wall_s', 0):.1f} s")

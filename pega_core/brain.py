@@ -281,7 +281,8 @@ class Brain:
             robot=self.id, generation=self.generation, t_sim=round((tick + 1) * self.cfg.tick_s, 6),
             fitness=fitness, best_fitness=self.best_fitness, bits=bits_to_str(self.current),
             best_bits=bits_to_str(self.best), partner=self.partner if self.remote is not None else None,
-            event=event, seek_s=self.meter.seek_s,
+            event=event, seek_s=self.meter.seek_s, retransmits=self.stats.retransmits,
+            frames_bad=self.stats.frames_bad,
         )
         self.generation += 1
         self.current, self.choices = new, self.layout.decode(new)

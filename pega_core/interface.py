@@ -85,5 +85,7 @@ class GenerationRecord:
     partner: int | None
     event: str
     seek_s: float | None = None
+    retransmits: int = 0
+    frames_bad: int = 0
     pid: int = 0
     run: int = 0

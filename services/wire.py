@@ -102,7 +102,7 @@ def decode_act(raw: bytes, n_bits: int) -> tuple[int, int, Command, GenerationRe
 
 # -- status: robot -> anyone; also carried inside act ------------------------------------------
 RECORD_FIELDS = ("run", "robot", "pid", "generation", "t_sim", "fitness", "best_fitness", "bits",
-                 "best_bits", "partner", "event", "seek_s")
+                 "best_bits", "partner", "event", "seek_s", "retransmits", "frames_bad")
 
 
 def record_to_dict(r: GenerationRecord) -> dict:
@@ -124,6 +124,13 @@ def _fitness(value, key: str) -> float:
 def _bits(value, n_bits: int, key: str) -> str:
     if type(value) is not str or len(value) != n_bits or set(value) - {"0", "1"}:
         raise BadMessage("bad_bits", f"{key}={value!r}")
+    return value
+
+
+def _count(d: dict, key: str) -> int:
+    value = d.get(key)
+    if type(value) is not int or value < 0:
+        raise BadMessage("bad_status", f"{key}={value!r}")
     return value
 
 
@@ -152,6 +159,7 @@ def decode_record_dict(d, n_bits: int, robot: int | None = None) -> GenerationRe
         best_fitness=_fitness(d.get("best_fitness"), "best_fitness"),
         bits=_bits(d.get("bits"), n_bits, "bits"), best_bits=_bits(d.get("best_bits"), n_bits, "best_bits"),
         partner=partner, event=event, seek_s=None if seek is None else float(seek),
+        retransmits=_count(d, "retransmits"), frames_bad=_count(d, "frames_bad"),
         pid=_field(d, "pid", int, "bad_status"), run=_field(d, "run", int, "bad_status"),
     )
 
