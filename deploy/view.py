@@ -5,7 +5,7 @@
   arena, walls, boxes, the lamp, every robot (fitness as fill colour, phase as ring, heading,
   IR rays lit when triggered, beacon halo, dead robots crossed out), IR links, and a side panel
   (run, time, per-robot generation / fitness / best, the colony's mean-fitness curve).
-  It reads nothing but its arguments; caches (static arena layer, text surfaces) never change
+  It reads nothing but its arguments; its caches (viewport background, panel, text) never change
   a pixel, so the live view, the replay window and the GIF/PNG export draw identical frames.
 * ``LiveModel`` is the live view's state: zenoh callbacks hand it raw payloads, the window's
   thread drains them before drawing. ``Recording`` is a recorded run (``states.msgpack`` +
@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import bisect
 import collections
+import itertools
 import math
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
@@ -95,13 +96,18 @@ def _record_dict(rec) -> dict:
     return record_to_dict(rec)
 
 
+_STAMPS = itertools.count(1)
+
+
 class ColonyStats:
-    """What the panel shows, from generation records (order of arrival does not matter)."""
+    """What the panel shows, from generation records (order of arrival does not matter).
+    ``stamp`` is unique to this content (across instances too), so drawings can be cached on it."""
 
     def __init__(self):
         self.latest: dict[int, dict] = {}
         self.by_gen: dict[int, dict[int, tuple[float, float]]] = {}
         self._curve: list | None = None
+        self.stamp = next(_STAMPS)
 
     def add(self, rec) -> None:
         r = _record_dict(rec)
@@ -113,6 +119,7 @@ class ColonyStats:
             self.latest[rid] = row
         self.by_gen.setdefault(gen, {})[rid] = (row["fitness"], row["best_fitness"])
         self._curve = None
+        self.stamp = next(_STAMPS)
 
     def fitness_by_robot(self) -> dict[int, float]:
         return {rid: row["fitness"] for rid, row in self.latest.items()}
@@ -206,6 +213,7 @@ class Renderer:
         self._text: dict[tuple, pygame.Surface] = {}
         self._layers: dict[tuple, pygame.Surface] = {}
         self._glows: dict[int, pygame.Surface] = {}
+        self._panel_cache: tuple | None = None
 
     # text ------------------------------------------------------------------------------
     def font(self, size: int) -> pygame.font.Font:
@@ -283,6 +291,40 @@ class Renderer:
         x0, y0 = tf.to_screen(0, ah)
         target.blit(layer, (x0 - margin, y0 - margin))
 
+    def _background(self, surface, tf: Transform, vp: pygame.Rect, arena: dict, light, options: ViewOptions) -> None:
+        """The viewport's background, static arena and lamp: one cached blit while the view stands still."""
+        if options.follow is not None:  # the arena moves every frame: compose it
+            surface.fill(BACKGROUND, vp)
+            self._static(surface, tf, arena)
+            self._lamp(surface, tf, arena, light)
+            return
+        light = (float(light[0]), float(light[1])) if light else None
+        key = ("viewport", self._arena_key(arena), light, round(tf.scale, 6), round(tf.ox, 3), round(tf.oy, 3),
+               vp.x, vp.y, vp.w, vp.h)
+        bg = self._layers.get(key)
+        if bg is None:
+            if len(self._layers) > 16:
+                self._layers.clear()
+            bg = pygame.Surface(vp.size, 0, 32)
+            bg.fill(BACKGROUND)
+            local = Transform(tf.scale, tf.ox - vp.x, tf.oy - vp.y)
+            self._static(bg, local, arena)
+            self._lamp(bg, local, arena, light)
+            self._layers[key] = bg
+        surface.blit(bg, vp.topleft)
+
+    def _lamp(self, surface, tf: Transform, arena: dict, light) -> None:
+        if not light:
+            return
+        s = tf.scale
+        lx, ly = tf.to_screen(float(light[0]), float(light[1]))
+        glow_r = max(4, round((float(arena["lamp_r"]) + 0.6) * s))
+        if glow_r <= 1200:
+            surface.blit(self._glow(glow_r), (lx - glow_r, ly - glow_r))
+        lr = max(3, round(float(arena["lamp_r"]) * s))
+        pygame.draw.circle(surface, LAMP, (lx, ly), lr)
+        pygame.draw.circle(surface, LAMP_EDGE, (lx, ly), lr, max(1, lr // 6))
+
     def _glow(self, radius: int) -> pygame.Surface:
         g = self._glows.get(radius)
         if g is None:
@@ -304,10 +346,9 @@ class Renderer:
         vp = viewport(size, options)
         tf = transform(state, options, size)
         arena = arena_of(state)
-        surface.fill(BACKGROUND)
         surface.set_clip(vp)
         try:
-            self._static(surface, tf, arena)
+            self._background(surface, tf, vp, arena, (state or {}).get("light"), options)
             if state:
                 self._dynamic(surface, tf, vp, state, arena, fitness_by_robot, options)
         finally:
@@ -319,15 +360,6 @@ class Renderer:
 
     def _dynamic(self, surface, tf, vp, state, arena, fitness_by_robot, options) -> None:
         s = tf.scale
-        light = state.get("light")
-        if light:
-            lx, ly = tf.to_screen(float(light[0]), float(light[1]))
-            glow_r = max(4, round((float(arena["lamp_r"]) + 0.6) * s))
-            if glow_r <= 1200:
-                surface.blit(self._glow(glow_r), (lx - glow_r, ly - glow_r))
-            lr = max(3, round(float(arena["lamp_r"]) * s))
-            pygame.draw.circle(surface, LAMP, (lx, ly), lr)
-            pygame.draw.circle(surface, LAMP_EDGE, (lx, ly), lr, max(1, lr // 6))
         robots = state.get("robots", ())
         dead = set(state.get("dead", ()))
         rr = float(arena["robot_r"])
@@ -386,10 +418,13 @@ class Renderer:
                 self.blit_text(surface, str(rid), (sx + r_px + 1, sy - r_px - 8), 16, HEADING)
 
     # side panel ---------------------------------------------------------------------------
+    PANEL_HEADER = 93  # px: title and three lines of run figures; the rest is cached
+
     def _panel(self, surface, rect: pygame.Rect, state, fitness_by_robot, options, stats) -> None:
-        pygame.draw.rect(surface, PANEL, rect)
-        pygame.draw.line(surface, PANEL_RULE, rect.topleft, rect.bottomleft)
-        x, y, w = rect.x + 12, rect.y + 10, rect.w - 24
+        head = pygame.Rect(rect.x, rect.y, rect.w, min(rect.h, self.PANEL_HEADER))
+        pygame.draw.rect(surface, PANEL, head)
+        pygame.draw.line(surface, PANEL_RULE, head.topleft, head.bottomleft)
+        x, y = rect.x + 12, rect.y + 10
         self.blit_text(surface, options.title, (x, y), 24)
         y += 26
         if state:
@@ -402,11 +437,27 @@ class Renderer:
             for line in lines:
                 self.blit_text(surface, line, (x, y), 18, TEXT_DIM)
                 y += 17
-        y += 8
-        y = self._curve(surface, pygame.Rect(x, y, w, 110), stats) + 10
-        y = self._legend(surface, x, y, w) + 4
+        if rect.h <= head.h:
+            return
+        # below the header: curve, legend and table change only with records, phases, deaths
+        rows_key = None
         if state:
-            self._table(surface, pygame.Rect(x, y, w, rect.bottom - y - 6), state, stats, options)
+            dead_ids = set(state.get("dead", ()))
+            rows_key = tuple((r[0], r[4] if len(r) > 4 else 0, (r[5] if len(r) > 5 else True) and r[0] not in dead_ids)
+                             for r in state.get("robots", ()))
+        key = (stats.stamp if stats is not None else None, rows_key, options.follow, rect.w, rect.h)
+        cached = self._panel_cache
+        if cached is None or cached[0] != key:
+            low = pygame.Surface((rect.w, rect.h - head.h), 0, 32)
+            low.fill(PANEL)
+            pygame.draw.line(low, PANEL_RULE, (0, 0), (0, low.get_height()))
+            w, ly = rect.w - 24, 0
+            ly = self._curve(low, pygame.Rect(12, ly, w, 110), stats) + 10
+            ly = self._legend(low, 12, ly, w) + 4
+            if state:
+                self._table(low, pygame.Rect(12, ly, w, low.get_height() - ly - 6), state, stats, options)
+            cached = self._panel_cache = (key, low)
+        surface.blit(cached[1], (rect.x, rect.y + head.h))
 
     def _curve(self, surface, box: pygame.Rect, stats) -> int:
         self.blit_text(surface, "mean fitness", (box.x, box.y), 16, CURVE_MEAN)
@@ -542,8 +593,14 @@ def draw_overlay(surface: pygame.Surface, lines: list[str], options: ViewOptions
 def draw_hint(surface: pygame.Surface, text: str, options: ViewOptions, renderer: Renderer | None = None) -> None:
     renderer = renderer or _DEFAULT
     vp = viewport(surface.get_size(), options)
-    surf = renderer.text(text, 16, TEXT_DIM)
-    surface.blit(surf, (vp.x + 6, vp.bottom - surf.get_height() - 4))
+    surf = renderer.text(text, 16, TEXT)
+    w, h = surf.get_width() + 10, surf.get_height() + 6
+    box = renderer._layers.get(("hint", w, h))
+    if box is None:
+        box = renderer._layers[("hint", w, h)] = pygame.Surface((w, h), pygame.SRCALPHA, 32)
+        box.fill(OVERLAY)
+    surface.blit(box, (vp.x, vp.bottom - h))
+    surface.blit(surf, (vp.x + 5, vp.bottom - h + 3))
 
 
 # -- the live model -----------------------------------------------------------------------------
@@ -852,6 +909,9 @@ def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.
             holder["error"] = str(exc).split(" at ")[0]
             stop.wait(0.5)
             continue
+        if stop.is_set():
+            session.close()
+            return
         holder["subs"] = [
             session.declare_subscriber(keys.state(colony), lambda s: model.on_state_bytes(s.payload.to_bytes())),
             session.declare_subscriber(keys.all_status(colony), lambda s: model.on_status_bytes(s.payload.to_bytes())),
@@ -930,6 +990,7 @@ def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
         pass
     finally:
         stop.set()
+        connector.join(timeout=3.0)  # at most one connection attempt (1 s) in flight
         if snapshot is not None:
             Path(snapshot).parent.mkdir(parents=True, exist_ok=True)
             pygame.image.save(screen, str(snapshot))

@@ -75,6 +75,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--size", type=_size, metavar="WxH",
                    help="frame size (window default 1100x700, export default 800x500)")
     r.add_argument("--no-panel", action="store_true", help="arena only, no side panel")
+    r.add_argument("--title", help="the panel's title (default 'pega  <DIR name>')")
     r.add_argument("--seconds", type=_positive_float, help="close the window after this many seconds")
 
 
@@ -119,7 +120,8 @@ def _replay(args: argparse.Namespace) -> int:
         return _fail("replay", str(exc))
     if args.t_from is not None and args.t_from > rec.t_end:
         return _fail("replay", f"--from {args.t_from:g} is after the recording's end ({rec.t_end:g} s)")
-    options = view.ViewOptions(title=f"pega  {args.dir.resolve().name}", panel_w=0 if args.no_panel else 300)
+    title = args.title if args.title is not None else f"pega  {args.dir.resolve().name}"
+    options = view.ViewOptions(title=title, panel_w=0 if args.no_panel else 300)
     if headless:
         fps = args.fps or 10.0
         step = args.speed / fps if args.speed else None

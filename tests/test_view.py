@@ -8,7 +8,6 @@ import queue
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -280,7 +279,7 @@ def test_bad_replay_values_exit_2_with_one_line(view, recorded, tmp_path, capsys
     assert not (tmp_path / "x.gif").exists()
 
 
-def test_pega_view_starts_before_the_colony_and_keeps_the_ended_frame(tmp_path):
+def test_pega_view_starts_before_the_colony_and_keeps_the_ended_frame(recorded, tmp_path):
     """The real `pega view` process, headless, started before any router exists."""
     endpoint = bus.free_endpoint()
     snap = tmp_path / "last.png"
@@ -305,10 +304,9 @@ def test_pega_view_starts_before_the_colony_and_keeps_the_ended_frame(tmp_path):
                     matched.set()
                 assert matched.wait(20), f"pega view never subscribed to the {name} key"
                 listener.undeclare()
-            rec = {"run": 0, "robot": 0, "pid": 1, "generation": 0, "t_sim": 0.5, "fitness": 90.0,
-                   "best_fitness": 90.0, "bits": "00100111", "best_bits": "00100111", "partner": None,
-                   "event": "none", "seek_s": None}
-            pubs["status"].put(wire.encode_status(wire.decode_record_dict(rec, 8)))
+            rec = dict(read_records(recorded / "generations.jsonl")[0], robot=0, run=0, fitness=90.0,
+                       best_fitness=90.0)
+            pubs["status"].put(wire.encode_status(wire.decode_record_dict(rec, len(rec["bits"]))))
             state = _state([(0, 0.4, 2.6, 0.0, 0, True, False, False, False),
                             (1, 2.6, 2.6, 0.0, 0, False, False, False, False)], dead=[1])
             pubs["state"].put(wire.encode_state(state))
@@ -337,3 +335,30 @@ def _dead_fill():
     from deploy.view import DEAD_FILL
 
     return DEAD_FILL
+
+
+def test_keys_pause_zoom_follow_and_quit(view, recorded):
+    import pygame
+
+    from deploy.cli import main
+
+    state = _state([(i, 0.3 + 0.2 * i, 1.0, 0.0, 0, True, False, False, False) for i in (0, 1, 2, 12)])
+    options = view.ViewOptions()
+    c = view.Controls(options)
+
+    def key(k, unicode="", mod=0):
+        return c.handle(pygame.event.Event(pygame.KEYDOWN, key=k, mod=mod, unicode=unicode), state)
+
+    assert key(pygame.K_SPACE, " ") and c.paused
+    assert key(pygame.K_SPACE, " ") and not c.paused
+    assert key(pygame.K_PLUS, "+") and options.zoom == 1.5
+    assert key(pygame.K_MINUS, "-") and options.zoom == 1.0
+    assert key(pygame.K_TAB, "\t") and options.follow == 0 and options.zoom == 3.0
+    assert key(pygame.K_TAB, "\t") and options.follow == 1
+    assert key(pygame.K_TAB, "\t", pygame.KMOD_SHIFT) and options.follow == 0
+    assert key(pygame.K_2, "2") and options.follow == 2
+    assert key(pygame.K_a, "a") and options.follow is None and options.zoom == 1.0
+    assert key(pygame.K_1, "1") and key(pygame.K_2, "2") and options.follow == 12  # typed quickly: 12
+    assert not c.quit and key(pygame.K_q, "q") and c.quit
+    # the replay window runs headless (dummy driver) and closes after --seconds
+    assert main(["replay", str(recorded), "--seconds", "0.3", "--speed", "100"]) == 0
