@@ -170,8 +170,8 @@ def decode_status(raw: bytes, n_bits: int) -> GenerationRecord:
 
 # -- world state and end -----------------------------------------------------------------------
 def encode_state(snapshot: dict) -> bytes:
-    """{tick, t_sim, tps, run, robots: [[id, x, y, heading, phase, alive]...], light: [x, y],
-    links: [[src, dst]...], dropped: {kind: count}, dead: [ids], done: [ids]}."""
+    """{tick, t_sim, tps, run, robots: [[id, x, y, heading, phase, alive, ir_left, ir_right, beacon]...],
+    light: [x, y], links: [[src, dst]...], arena: {...}, dead: [ids], done: [ids], counters: {...}}."""
     return _pack(snapshot)
 
 
