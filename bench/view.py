@@ -43,6 +43,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from bench.ticks import machine_busy_s  # noqa: E402
 from deploy import view  # noqa: E402
 from deploy.launcher import launch  # noqa: E402
 from services import bus, wire  # noqa: E402
@@ -128,16 +129,6 @@ def _stop_view(proc: subprocess.Popen) -> dict | None:
         return None
     lines = [ln for ln in stdout.decode().splitlines() if ln.startswith("{")]
     return json.loads(lines[-1]) if lines else None
-
-
-def machine_busy_s() -> float | None:
-    """CPU seconds the whole machine has been busy since boot, from /proc/stat (Linux)."""
-    try:
-        with open("/proc/stat", "rb") as f:
-            v = [int(x) for x in f.readline().split()[1:9]]
-    except (OSError, ValueError):
-        return None
-    return (sum(v) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
 
 
 def own_cpu_s() -> float:
