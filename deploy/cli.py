@@ -66,10 +66,14 @@ def _common_run_options(p, runs_default="1") -> None:
     p.add_argument("--quiet", action="store_true", help="no live progress")
     p.add_argument("--record", type=nonneg_int, metavar="K",
                    help="record the world state every K ticks into runs/NNN/states.msgpack (for replay)")
+    p.add_argument("--view", action="store_true", help="zenoh: open the arena view (pega view) on this colony")
     p.add_argument("--restart-dead", action="store_true",
                    help="zenoh: restart a robot process that crashes, from its state file")
     p.add_argument("--remote-ids", metavar="IDS",
                    help="zenoh: robots (0-3, all) that other hosts run with `pega robots`; not started here")
+    p.add_argument("--secure", action="store_true",
+                   help="zenoh: the embedded router demands per-run credentials (DIR/secrets/) and applies "
+                        "access-control rules (docs/security.md)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")
     g.add_argument("--connect", type=endpoint, help="use an existing router instead of embedding one")
@@ -132,12 +136,22 @@ def build_parser() -> Parser:
     rb.add_argument("--colony", type=colony_name, default="default")
     rb.add_argument("--ids", required=True, help="robot ids to run here: 0-3, 0-1,4 or all")
     rb.add_argument("--idle", type=float, default=10.0, help="give up after this many seconds without a run")
+    rb.add_argument("--credentials-dir", type=Path, metavar="DIR",
+                    help="a secure colony: directory holding robot-K.json (copied from the world host's DIR/secrets/)")
+
+    sc = sub.add_parser("secrets", help="make (or keep) the credentials of a secure colony in DIR/secrets/",
+                        description="Generate the credentials `pega run --secure --out DIR` will use, e.g. "
+                                    "to copy robot-K.json to other hosts before the run starts.")
+    sc.add_argument("--out", type=Path, required=True, help="the run directory")
+    sc.add_argument("--robots", type=positive_int, required=True, help="colony size")
 
     m = sub.add_parser("monitor", help="watch a running colony (subscribes only)")
     m.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447")
     m.add_argument("--colony", type=colony_name, default="default")
     m.add_argument("--robots", type=positive_int, help="colony size (default: learned from the bus)")
     m.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    m.add_argument("--credentials", type=Path, metavar="FILE",
+                   help="a secure colony: the monitor's credentials (DIR/secrets/monitor.json)")
 
     from . import view_cli
 
@@ -178,14 +192,45 @@ def run_with_progress(cfg: ColonyConfig, out: Path, args, console) -> tuple[dict
             if cfg.run.transport != "zenoh":
                 raise ConfigError("--remote-ids needs --transport zenoh")
             remote = frozenset(parse_ids(args.remote_ids, cfg.run.robots))
-        return launch(cfg, out, listen=getattr(args, "listen", None), connect=getattr(args, "connect", None),
+        if getattr(args, "secure", False) and (cfg.run.transport != "zenoh" or getattr(args, "connect", None)):
+            raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
+        listen = getattr(args, "listen", None)
+        if getattr(args, "view", False):
+            listen = _start_view(cfg, args, listen)
+        return launch(cfg, out, listen=listen, connect=getattr(args, "connect", None),
                       jobs=args.jobs, view=view, remote_ids=remote,
-                      restart_dead=getattr(args, "restart_dead", False)), False
+                      restart_dead=getattr(args, "restart_dead", False),
+                      secure=getattr(args, "secure", False)), False
     except KeyboardInterrupt:
         return json.loads((out / "summary.json").read_text()), True
     finally:
         if live:
             live.stop()
+        if getattr(args, "_viewer", None) is not None:
+            import subprocess
+
+            from .launcher import stop_all
+
+            try:
+                args._viewer.wait(3.0)  # it closes itself on the world's end (--exit-on-end)
+            except subprocess.TimeoutExpired:
+                stop_all([args._viewer])
+
+
+def _start_view(cfg: ColonyConfig, args, listen: str | None) -> str:
+    """--view: open `pega view` on the colony about to start; the router endpoint to use."""
+    from services.bus import free_endpoint
+
+    from .launcher import spawn
+
+    if cfg.run.transport != "zenoh":
+        raise ConfigError("--view needs --transport zenoh (the view attaches over the bus)")
+    endpoint = getattr(args, "connect", None) or listen or free_endpoint()
+    colony = cfg.run.colony if args.jobs == 1 else f"{cfg.run.colony}.0"
+    extra = ["--exit-on-end"] if cfg.run.runs == 1 else []
+    args._viewer = spawn("deploy.cli", ["view", "--connect", endpoint, "--colony", colony, *extra],
+                         Path(args.out or ".") / "logs" / "view.log" if args.out else Path("/dev/null"))
+    return listen or (None if getattr(args, "connect", None) else endpoint)
 
 
 def cmd_run(args) -> int:
@@ -277,7 +322,14 @@ def main(argv: list[str] | None = None) -> int:
 
             parse_ids(args.ids, robots=1 << 30)
             return robots_main(args.connect, args.colony, args.ids, args.idle,
-                               lambda msg: print(f"pega robots: {msg}", file=sys.stderr))
+                               lambda msg: print(f"pega robots: {msg}", file=sys.stderr),
+                               credentials_dir=args.credentials_dir)
+        if args.command == "secrets":
+            from .security import ensure_secrets
+
+            s = ensure_secrets(args.out, args.robots)
+            print(f"credentials in {s.dir} (give each process only its own file)")
+            return 0
         if args.command == "sweep":
             from rich.console import Console
 
@@ -289,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "monitor":
             from .monitor import monitor
 
-            return monitor(args.connect, args.colony, args.robots, args.seconds)
+            return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials)
         from . import view_cli
 
         handled = view_cli.run(args)

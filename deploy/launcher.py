@@ -76,7 +76,8 @@ class ZenohColony:
     """
 
     def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view,
-                 lanes: int = 1, remote_ids: frozenset[int] = frozenset(), restart_dead: bool = False):
+                 lanes: int = 1, remote_ids: frozenset[int] = frozenset(), restart_dead: bool = False,
+                 secure: bool = False):
         from services import bus, keys, wire
 
         self.cfg, self.out, self.view, self.lanes = cfg, out, view, lanes
@@ -86,7 +87,18 @@ class ZenohColony:
         self.current_run: dict[int, int] = {}
         self.finished = False
         self.endpoint = connect or listen or bus.free_endpoint()
-        self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint)
+        self.secrets = None
+        if secure:  # deploy/security.py: per-run credentials, the router demands them and applies ACL rules
+            from . import security
+
+            if connect:
+                raise ValueError("--secure embeds its own router; it cannot be combined with --connect")
+            self.secrets = security.ensure_secrets(out, cfg.run.robots)
+            acl = security.access_control([self.lane_name(k) for k in range(lanes)], cfg.run.robots)
+            security.write_acl(self.secrets, acl)
+            self.session = bus.open_router(self.endpoint, self.secrets.dictionary_file, acl)
+        else:
+            self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint)
         n_bits = get_task(cfg.run.task).layout.n_bits
 
         def on_status(sample):
@@ -117,6 +129,15 @@ class ZenohColony:
         self.procs: list[subprocess.Popen] = []
         self._lock = threading.Lock()
 
+    def credentials_args(self, robot: int | None = None) -> list[str]:
+        """``--credentials FILE`` for robot ``robot``'s process (None: the world's) in a secure colony."""
+        if self.secrets is None:
+            return []
+        from . import security
+
+        user = security.WORLD if robot is None else security.robot_user(robot)
+        return ["--credentials", str(self.secrets.credentials(user))]
+
     def lane_name(self, lane: int) -> str:
         return self.cfg.run.colony if self.lanes == 1 else f"{self.cfg.run.colony}.{lane}"
 
@@ -126,7 +147,8 @@ class ZenohColony:
         common = ["--config", cfg_path, "--run", str(run), "--connect", self.endpoint,
                   "--colony", self.lane_name(lane)]
         logs = self.out / "logs"
-        world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run))],
+        world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run)),
+                                              *self.credentials_args()],
                       logs / f"world-{run:03d}.log")
         self.current_run[lane] = run
         self._common[lane] = common
@@ -141,7 +163,8 @@ class ZenohColony:
         return run_dir(self.out, run) / "state" / f"robot-{robot:03d}.state"
 
     def _spawn_robot(self, lane: int, run: int, robot: int, resume: bool = False) -> subprocess.Popen:
-        args = [*self._common[lane], "--id", str(robot), "--state", str(self.state_path(run, robot))]
+        args = [*self._common[lane], "--id", str(robot), "--state", str(self.state_path(run, robot)),
+                *self.credentials_args(robot)]
         return spawn("services.robot_node", [*args, "--resume"] if resume else args,
                      self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log")
 
@@ -208,11 +231,16 @@ def finished_runs(out: Path, runs: int) -> set[int]:
 
 def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
            jobs: int = 1, view=None, resume: bool = False, remote_ids: frozenset[int] = frozenset(),
-           restart_dead: bool = False) -> dict:
+           restart_dead: bool = False, secure: bool = False) -> dict:
     """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through.
+
+    With ``secure`` (zenoh only), the embedded router authenticates every process and applies the
+    access-control rules of deploy/security.py; the credentials are in ``out/secrets/``.
 
     With ``resume``, runs that already finished in ``out`` (same configuration) are not redone.
     """
+    if secure and (cfg.run.transport != "zenoh" or connect):
+        raise ValueError("--secure needs --transport zenoh and the embedded router (not --connect)")
     out.mkdir(parents=True, exist_ok=True)
     cfg_text = to_toml(cfg)
     skip: set[int] = set()
@@ -243,7 +271,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         else:
             lanes = max(1, min(jobs, len(todo)))
             colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes, remote_ids=remote_ids,
-                                 restart_dead=restart_dead)
+                                 restart_dead=restart_dead, secure=secure)
 
             def lane_worker(lane: int) -> None:
                 for r in todo[lane::lanes]:

@@ -8,7 +8,8 @@ import time
 from rich.console import Console
 
 
-def monitor(connect: str, colony: str, robots: int | None, seconds: float | None) -> int:
+def monitor(connect: str, colony: str, robots: int | None, seconds: float | None, credentials=None) -> int:
+    """Show a live table of colony ``colony`` at ``connect``; ``credentials``: the monitor's file of a secure colony."""
     from services import bus, keys, wire
 
     from .progress import ColonyView
@@ -45,7 +46,7 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
             view_for(robots or 1).on_record(rec)
 
     try:
-        with bus.open_client(connect) as session:
+        with bus.open_client(connect, credentials=credentials) as session:
             subs = [session.declare_subscriber(keys.state(colony), on_state),
                     session.declare_subscriber(keys.all_status(colony), on_status)]
             console.print(f"monitoring colony [bold]{colony}[/] at {connect} (Ctrl-C to stop)")

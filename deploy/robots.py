@@ -3,7 +3,8 @@
 Asks the launcher (over the router at --connect) for the colony's configuration and current run,
 starts one robot process per id for that run, waits for them to leave (they exit on the world's
 end), and repeats for the following runs until the launcher says the colony is finished or goes
-quiet for --idle seconds.
+quiet for --idle seconds. For a secure colony (`pega run --secure`), --credentials-dir holds
+robot-K.json for each id run here (copied from the world host's DIR/secrets/).
 """
 
 from __future__ import annotations
@@ -46,7 +47,24 @@ def query_config(session, colony: str) -> dict | None:
     return None
 
 
-def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log) -> int:
+def credentials_for(credentials_dir: Path | None, robot: int) -> list[str]:
+    """``--credentials DIR/robot-K.json`` for a secure colony's robot K (checked), else nothing."""
+    if credentials_dir is None:
+        return []
+    from services import bus
+
+    from .security import SECRETS_DIR, Secrets, robot_user
+
+    path = Secrets(Path(credentials_dir)).credentials(robot_user(robot))
+    try:
+        bus.read_credentials(path)
+    except ValueError as exc:
+        raise ConfigError(f"{exc} (copy it from the world host's DIR/{SECRETS_DIR}/)") from None
+    return ["--credentials", str(path)]
+
+
+def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
+                credentials_dir: Path | None = None) -> int:
     from services import bus
     from services.config import from_dict
 
@@ -55,8 +73,10 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log) ->
     import tomllib
 
     last_run, served, quiet_since = None, 0, time.monotonic()
+    # a secure colony: the configuration is queried as the first of our robots
+    query_as = credentials_for(credentials_dir, 0 if ids_text == "all" else parse_ids(ids_text)[0])
     workdir = Path(tempfile.mkdtemp(prefix="pega-robots-"))
-    with bus.open_client(connect) as session:
+    with bus.open_client(connect, credentials=query_as[1] if query_as else None) as session:
         while True:
             info = query_config(session, colony)
             now = time.monotonic()
@@ -81,8 +101,10 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log) ->
             cfg_path.write_text(info["toml"])
             run = info["run"]
             log(f"run {run}: starting robots {ids_text} of colony {colony}")
+            creds = {i: credentials_for(credentials_dir, i) for i in ids}
             procs = [spawn("services.robot_node", ["--config", str(cfg_path), "--run", str(run), "--connect",
-                                                   connect, "--colony", colony, "--id", str(i)],
+                                                   connect, "--colony", colony, "--id", str(i),
+                                                   *creds[i]],
                            workdir / f"robot-{i:03d}-{run:03d}.log") for i in ids]
             try:
                 for p in procs:

@@ -1,9 +1,13 @@
-"""The Zenoh configuration, built in one place: mode, endpoints, scouting off, lease."""
+"""The Zenoh configuration, built in one place: mode, endpoints, scouting off, lease, and (for a
+secure colony) user/password authentication and the router's access-control rules."""
 
 from __future__ import annotations
 
 import json
+import os
 import socket
+import stat
+from pathlib import Path
 
 import zenoh
 
@@ -25,8 +29,12 @@ def check_endpoint(ep: str) -> str:
 
 
 def config(mode: str, listen: str | None = None, connect: str | None = None,
-           lease_ms: int | None = None) -> zenoh.Config:
-    """A Zenoh config: 'router' listening on ``listen`` or 'client' connecting to ``connect``."""
+           lease_ms: int | None = None, user: str | None = None, password: str | None = None,
+           connect_timeout_ms: int = 10000) -> zenoh.Config:
+    """A Zenoh config: 'router' listening on ``listen`` or 'client' connecting to ``connect``.
+
+    ``user``/``password``: the usrpwd credentials this session presents to a secure router.
+    """
     c = zenoh.Config()
     c.insert_json5("mode", json.dumps(mode))
     c.insert_json5("scouting/multicast/enabled", "false")
@@ -35,22 +43,112 @@ def config(mode: str, listen: str | None = None, connect: str | None = None,
         c.insert_json5("listen/endpoints", json.dumps([listen]))
     if connect:
         c.insert_json5("connect/endpoints", json.dumps([connect]))
-        c.insert_json5("connect/timeout_ms", "10000")
+        c.insert_json5("connect/timeout_ms", str(int(connect_timeout_ms)))
     if mode == "router" and not listen:
         c.insert_json5("listen/endpoints", "[]")
     if lease_ms:
         c.insert_json5("transport/link/tx/lease", str(lease_ms))
+    if user is not None or password is not None:
+        if not user or not password:
+            raise ValueError("usrpwd authentication needs both a user and a password")
+        c.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
+        c.insert_json5("transport/auth/usrpwd/password", json.dumps(password))
     return c
 
 
-def open_client(connect: str, lease_ms: int | None = None) -> zenoh.Session:
-    """A client session to the router at ``connect``."""
-    return zenoh.open(config("client", connect=connect, lease_ms=lease_ms))
+# -- credentials files: {"user": ..., "password": ...}, readable by their owner only -----------------
+
+def write_private(path: str | Path, text: str) -> None:
+    """Write ``text`` to a file of mode 0600, atomically (it is never readable by others, not even briefly)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.unlink(missing_ok=True)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.chmod(tmp, 0o600)  # whatever the umask
+    os.replace(tmp, path)
 
 
-def open_router(listen: str) -> zenoh.Session:
-    """An embedded router listening on ``listen`` (loopback by default)."""
-    return zenoh.open(config("router", listen=listen))
+def write_credentials(path: str | Path, user: str, password: str) -> None:
+    """Write a credentials file (mode 0600)."""
+    write_private(path, json.dumps({"user": user, "password": password}) + "\n")
+
+
+def read_credentials(path: str | Path) -> tuple[str, str]:
+    """(user, password) of a credentials file; ValueError if unreadable, malformed or readable by others."""
+    path = Path(path)
+    try:
+        mode = path.stat().st_mode
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"cannot read credentials file {path}: {exc.strerror}") from None
+    except json.JSONDecodeError:
+        raise ValueError(f"credentials file {path} is not JSON") from None
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise ValueError(f"credentials file {path} is accessible by others (mode {stat.S_IMODE(mode):04o}); "
+                         f"chmod 600 {path}")
+    if not isinstance(data, dict) or not all(isinstance(data.get(k), str) and data[k] for k in ("user", "password")):
+        raise ValueError(f"credentials file {path} must hold {{\"user\": ..., \"password\": ...}}")
+    return data["user"], data["password"]
+
+
+def open_client(connect: str, lease_ms: int | None = None, credentials: str | Path | None = None,
+                connect_timeout_ms: int = 10000) -> zenoh.Session:
+    """A client session to the router at ``connect``, authenticated with the ``credentials`` file if given."""
+    user, password = read_credentials(credentials) if credentials else (None, None)
+    return zenoh.open(config("client", connect=connect, lease_ms=lease_ms, user=user, password=password,
+                             connect_timeout_ms=connect_timeout_ms))
+
+
+# -- the router of a secure colony ----------------------------------------------------------------
+
+INGRESS, EGRESS = "ingress", "egress"
+#: Zenoh 1.x ACL message types a grant may allow (those a colony needs).
+PUT, DECLARE_SUBSCRIBER, QUERY, REPLY = "put", "declare_subscriber", "query", "reply"
+LIVELINESS_TOKEN, DECLARE_LIVELINESS_SUBSCRIBER = "liveliness_token", "declare_liveliness_subscriber"
+
+
+def access_control(grants: dict[str, list[tuple[str, tuple[str, ...], list[str]]]]) -> dict:
+    """The router's ``access_control`` section: deny everything except, for each user, its grants.
+
+    ``grants``: user -> [(flow, messages, key expressions)], flow INGRESS (what the user may send to
+    the router) or EGRESS (what the router may send to the user). A rule's key expression must
+    *include* the key of a message or declaration for the rule to apply.
+    """
+    rules, subjects, policies = [], [], []
+    for user, user_grants in grants.items():
+        subjects.append({"id": f"subject:{user}", "usernames": [user]})
+        ids = []
+        for i, (flow, messages, key_exprs) in enumerate(user_grants):
+            if flow not in (INGRESS, EGRESS):
+                raise ValueError(f"flow must be ingress or egress, got {flow!r}")
+            ids.append(f"{user}:{i}")
+            rules.append({"id": ids[-1], "permission": "allow", "flows": [flow], "messages": list(messages),
+                          "key_exprs": list(key_exprs)})
+        policies.append({"id": f"policy:{user}", "subjects": [f"subject:{user}"], "rules": ids})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
+            "policies": policies}
+
+
+def router_config(listen: str, dictionary_file: str | Path | None = None,
+                  acl: dict | None = None) -> zenoh.Config:
+    """An embedded router's config; with ``dictionary_file`` (lines ``user:password``) it admits only
+    clients presenting one of those credentials, with ``acl`` (from ``access_control``) it filters."""
+    c = config("router", listen=listen)
+    if dictionary_file is not None:
+        c.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(dictionary_file)))
+    if acl is not None:
+        c.insert_json5("access_control", json.dumps(acl))
+    return c
+
+
+def open_router(listen: str, dictionary_file: str | Path | None = None, acl: dict | None = None) -> zenoh.Session:
+    """An embedded router listening on ``listen`` (loopback by default); secure with the two optional
+    arguments (see ``router_config``). The router's own session needs no credentials and its puts are
+    not subject to the ingress rules (they reach a client where that client's egress rules allow);
+    its subscribers see only what passed the ingress rules."""
+    return zenoh.open(router_config(listen, dictionary_file, acl))
 
 
 BLOCK = zenoh.CongestionControl.BLOCK

@@ -129,6 +129,10 @@ DERIVED = {"world": {"tick_s"}, "brain": {"task", "generations", "tick_s"}}
 
 def _coerce(section: str, f: dataclasses.Field, value):
     want = type(f.default)
+    if want is tuple:
+        if type(value) is not list or any(type(v) is not str for v in value):
+            raise ConfigError(f"{section}.{f.name} must be a list of strings, got {value!r}")
+        return tuple(value)
     if want is float and type(value) is int:
         return float(value)
     if type(value) is not want:
@@ -171,6 +175,8 @@ def load(path: str | Path) -> ColonyConfig:
 
 
 def _toml_value(v) -> str:
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):

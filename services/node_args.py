@@ -10,12 +10,15 @@ from .config import ColonyConfig, ConfigError, load
 
 
 def node_parser(prog: str, description: str) -> argparse.ArgumentParser:
-    """A parser with the options every colony process takes: --config, --run, --connect, --colony."""
+    """A parser with the options every colony process takes: --config, --run, --connect, --colony,
+    --credentials."""
     p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--config", required=True, help="colony config TOML (as written by pega run)")
     p.add_argument("--run", type=int, default=0, help="run index (selects the seed stream)")
     p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--colony", help="colony name (default: the config's)")
+    p.add_argument("--credentials", metavar="FILE",
+                   help="usrpwd credentials file (mode 0600) for a secure colony's router (pega run --secure)")
     return p
 
 
@@ -24,6 +27,8 @@ def load_node(args: argparse.Namespace, prog: str) -> tuple[ColonyConfig, str]:
     try:
         cfg = load(args.config)
         bus.check_endpoint(args.connect)
+        if getattr(args, "credentials", None):
+            bus.read_credentials(args.credentials)
         return cfg, keys.check_colony(args.colony or cfg.run.colony)
     except (ConfigError, ValueError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)

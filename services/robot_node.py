@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         brain = Brain(args.id, cfg.brain, robot_rng(cfg.run.seed, args.run, args.id))
     if args.state:
         args.state.parent.mkdir(parents=True, exist_ok=True)
-    with bus.open_client(args.connect, lease_ms=cfg.run.lease_ms) as session:
+    with bus.open_client(args.connect, lease_ms=cfg.run.lease_ms, credentials=args.credentials) as session:
         node = RobotNode(session, colony, args.id, args.run, brain, args.state)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: node.done.set())

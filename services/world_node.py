@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
     out = Path(args.out)
-    with bus.open_client(args.connect) as session:
+    with bus.open_client(args.connect, credentials=args.credentials) as session:
         transport = ZenohTransport(session, colony, cfg.run.robots, get_task(cfg.run.task).layout.n_bits)
         state_pub = session.declare_publisher(keys.state(colony), congestion_control=bus.DROP)
         end_pub = session.declare_publisher(keys.end(colony), congestion_control=bus.BLOCK)

@@ -362,3 +362,23 @@ def test_keys_pause_zoom_follow_and_quit(view, recorded):
     assert not c.quit and key(pygame.K_q, "q") and c.quit
     # the replay window runs headless (dummy driver) and closes after --seconds
     assert main(["replay", str(recorded), "--seconds", "0.3", "--speed", "100"]) == 0
+
+
+def test_run_with_view_opens_the_view_on_its_colony(tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    cfg = tmp_path / "fast.toml"
+    cfg.write_text("[brain]\neval_s = 5.0\nseek_s = 10.0\n")
+    out = tmp_path / "viewed"
+    res = subprocess.run([sys.executable, "-m", "deploy.cli", "run", "--config", str(cfg), "--generations", "2",
+                          "--out", str(out), "--colony", "viewed", "--quiet", "--view"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    log = (out / "logs" / "view.log").read_text()
+    assert "Traceback" not in log
+    assert (out / "generations.jsonl").read_text().count("\n") == 4
+    bad = subprocess.run([sys.executable, "-m", "deploy.cli", "run", "--transport", "inproc", "--view",
+                          "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--view needs --transport zenoh" in bad.stderr
