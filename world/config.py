@@ -39,6 +39,8 @@ class WorldConfig:
     bits_per_byte: int = 10
     max_frame_bytes: int = 64
     bit_error_rate: float = 0.0
+    frame_loss_rate: float = 0.0
+    sensor_faults: tuple[str, ...] = ()
 
     def frame_ticks(self, n_bytes: int) -> int:
         """Control loops a frame of n bytes occupies the link: ceil(n * bits_per_byte / baud / dt)."""
@@ -60,5 +62,11 @@ class WorldConfig:
             raise ValueError(f"world.obstacles must be >= 0, got {self.obstacles!r}")
         if not 0.0 <= self.bit_error_rate <= 1.0:
             raise ValueError(f"world.bit_error_rate must be in [0, 1], got {self.bit_error_rate!r}")
+        if not 0.0 <= self.frame_loss_rate <= 1.0:
+            raise ValueError(f"world.frame_loss_rate must be in [0, 1], got {self.frame_loss_rate!r}")
+        from .faults import parse_fault
+
+        for spec in self.sensor_faults:
+            parse_fault(spec)
         if self.ir_threshold > self.ir_range:
             raise ValueError("world.ir_threshold must not exceed world.ir_range")
