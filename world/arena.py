@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -100,3 +101,13 @@ def draw_layout(cfg: WorldConfig, n_robots: int, rng: np.random.Generator) -> La
         points.append((x, y))
         starts.append((float(x), float(y), float(rng.uniform(-np.pi, np.pi))))
     return Layout(tuple(boxes), (float(lx), float(ly)), tuple(starts))
+
+
+def config_for_density(base: WorldConfig, n: int, density: float) -> WorldConfig:
+    """``base`` with a square arena that holds ``n`` robots at ``density`` robots per m² (side
+    sqrt(n / density) m) and as many box obstacles per m² as ``base`` has (3 per 9 m² by default)."""
+    if n < 1 or not density > 0:
+        raise ValueError(f"need n >= 1 and density > 0, got n={n!r}, density={density!r}")
+    side = math.sqrt(n / density)
+    per_m2 = base.obstacles / (base.arena_w * base.arena_h)
+    return replace(base, arena_w=side, arena_h=side, obstacles=round(per_m2 * side * side))

@@ -104,12 +104,13 @@ class Channel:
                         self.stats.crosstalk += 1
         for src in [s for s, tx in self.active.items() if tx.end_tick <= tick]:
             tx = self.active.pop(src)
-            others = [t.frame for t in self.active.values()] or [b"\xff"]
             for rx in sorted(tx.reach or ()):
                 if rx in tx.deaf:
                     continue
                 if rx in tx.garbled:
-                    frame = garble(tx.frame, others[0])
+                    # mixed with the first frame still in flight (or all ones if none is left)
+                    other = next(iter(self.active.values())).frame if self.active else b"\xff"
+                    frame = garble(tx.frame, other)
                 else:
                     frame, flips = corrupt(tx.frame, self.ber, self.rng)
                     self.stats.bit_errors += flips
@@ -121,3 +122,15 @@ class Channel:
     def take(self, robot: int) -> tuple[bytes, ...]:
         """Frames whose reception completed for ``robot`` since the last call."""
         return tuple(self.inbox.pop(robot, ()))
+
+    def take_each(self, robots: list[int]) -> list[tuple[bytes, ...]]:
+        """``take`` for each of ``robots``, in order."""
+        if not self.inbox:
+            return [()] * len(robots)
+        pop = self.inbox.pop
+        return [tuple(pop(r, ())) for r in robots]
+
+    def busy_each(self, robots: list[int]) -> list[bool]:
+        """``busy`` for each of ``robots``, in order."""
+        active = self.active
+        return [r in active for r in robots]

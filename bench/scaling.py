@@ -1,0 +1,306 @@
+"""How the colony scales with N: the zenoh transport against its bus, and the world at constant density.
+
+    .venv/bin/python bench/scaling.py [--quick] [--json FILE] [--no-zenoh] [--no-world] [--scalar-up-to N]
+
+Measures, in one run:
+  1. zenoh colony vs echo — ticks per second of the full zenoh colony (embedded router, world
+     process, N robot processes; phototaxis, seed 1; bench.ticks.colony_run) beside the bare Zenoh
+     lockstep echo at the same N (bench.ticks.echo_run: the colony's message sizes, keys and hops,
+     no world, no brains), N = 2, 8, 32, 64, and their ratio.
+  2. inproc world — World.senses() + World.step() in this process at N = 64, 256, 1024, 4096 at
+     constant density (2 robots per m²: a square arena of side sqrt(N/2) m, box obstacles at the
+     default arena's 3 per 9 m², world.arena.config_for_density). Commands come from a fixed
+     reactive policy, no brains (half the colony seeks at any time in 20 s spells: beacon on, a
+     7-byte hello every second, turns towards a beacon; everyone turns away from IR and bumper
+     contacts and drives forward otherwise). After a warm-up, each tick's senses() and step() are
+     timed (the policy is not); ms per tick (wall and CPU), real-time factor (simulated seconds per
+     wall second at the 0.1 s tick) and the slope of log(ms per tick) against log(N) fitted over
+     the four sizes (1 = linear, 2 = quadratic). For comparison the scalar reference (the sensors
+     one robot at a time, as before the vectorised path: World.scalar_max set above N) is timed
+     for N <= --scalar-up-to (default 256; it is quadratic, ~50 s per tick at N=4096).
+
+Targets (issue 4, 2-core machine): zenoh colony >= 50% of the echo at every N; world >= 10x real
+time at N = 1024 and >= 1x at N = 4096, cost about linear in N. Every process started is stopped
+by PID (bench.ticks does it); loopback only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import signal
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # run as a script: make the bench package importable
+    sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+from bench.ticks import ECHO, colony_run, echo_run  # noqa: E402
+from pega_core import protocol  # noqa: E402
+from pega_core.interface import Action, Command, Sense  # noqa: E402
+from world import World, WorldConfig  # noqa: E402
+from world.arena import config_for_density  # noqa: E402
+
+ZENOH_N = (2, 8, 32, 64)
+WORLD_N = (64, 256, 1024, 4096)
+DENSITY = 2.0
+TARGET_RATIO = 0.5
+# zenoh colony generations per N (each ~400-1000 ticks; N=64 runs at tens of ticks/s)
+GENERATIONS = {2: 20, 8: 6, 32: 2, 64: 1}
+GENERATIONS_QUICK = {2: 4, 8: 1, 32: 1, 64: 1}
+# world: (warm-up ticks, timed ticks) per N
+WORLD_TICKS = {64: (100, 400), 256: (100, 200), 1024: (60, 100), 4096: (40, 40)}
+WORLD_TICKS_QUICK = {64: (30, 60), 256: (30, 40), 1024: (20, 20), 4096: (10, 10)}
+SCALAR_TICKS = {64: (10, 30), 256: (5, 8), 1024: (2, 3), 4096: (1, 1)}
+
+
+# -- the fixed policy ----------------------------------------------------------------------------
+def policy(i: int, s: Sense, tick: int) -> Command:
+    """A brainless robot: avoids what it touches or sees, seeks half of the time (beacon on, hello
+    frames, turns towards beacons), otherwise drives forward."""
+    seeking = ((tick + 37 * i) // 200) % 2 == 1
+    if s.bumper or s.ir_left or s.ir_right:
+        action = Action.RIGHT if s.ir_left else Action.LEFT
+    elif seeking and s.beacon_left != s.beacon_right:
+        action = Action.LEFT if s.beacon_left else Action.RIGHT
+    else:
+        action = Action.FORWARD
+    tx = protocol.hello(i % 250) if seeking and not s.tx_busy and (tick + i) % 10 == 0 else None
+    return Command(action, beacon=seeking, tx=tx)
+
+
+@dataclass
+class WorldResult:
+    robots: int
+    arena_m: float
+    obstacles: int
+    build_s: float = 0.0
+    ticks: int = 0
+    senses_ms: float = 0.0
+    step_ms: float = 0.0
+    cpu_ms: float = 0.0
+    scalar_ms: float | None = None
+    scalar_ticks: int = 0
+    collisions: int = 0
+    frames_sent: int = 0
+    frames_delivered: int = 0
+    exact_fallbacks: dict = field(default_factory=dict)
+
+    @property
+    def ms(self) -> float:
+        return self.senses_ms + self.step_ms
+
+    @property
+    def realtime(self) -> float:
+        return 100.0 / self.ms if self.ms > 0 else 0.0
+
+
+def time_world(n: int, warm: int, ticks: int, seed: int = 1, scalar: bool = False) -> tuple[World, float, float, float, float]:
+    """Build a constant-density world of n robots, run ``warm`` ticks, then time ``ticks`` ticks:
+    (world, build s, senses ms/tick, step ms/tick, CPU ms/tick of senses + step)."""
+    cfg = config_for_density(WorldConfig(), n, DENSITY)
+    t0 = time.perf_counter()
+    w = World(cfg, n, np.random.default_rng(seed))
+    build = time.perf_counter() - t0
+    if scalar:
+        w.scalar_max = n + 1
+    for _ in range(warm):
+        s = w.senses()
+        w.step({i: policy(i, x, w.tick) for i, x in s.items()})
+    t_sense = t_step = cpu = 0.0
+    for _ in range(ticks):
+        c0, t0 = time.process_time(), time.perf_counter()
+        s = w.senses()
+        t1, c1 = time.perf_counter(), time.process_time()
+        cmds = {i: policy(i, x, w.tick) for i, x in s.items()}
+        c2, t2 = time.process_time(), time.perf_counter()
+        w.step(cmds)
+        t3, c3 = time.perf_counter(), time.process_time()
+        t_sense += t1 - t0
+        t_step += t3 - t2
+        cpu += (c1 - c0) + (c3 - c2)
+    k = 1000.0 / max(ticks, 1)
+    return w, build, t_sense * k, t_step * k, cpu * k
+
+
+def world_bench(n: int, quick: bool, scalar_up_to: int) -> WorldResult:
+    warm, ticks = (WORLD_TICKS_QUICK if quick else WORLD_TICKS)[n]
+    cfg = config_for_density(WorldConfig(), n, DENSITY)
+    res = WorldResult(n, round(cfg.arena_w, 2), cfg.obstacles)
+    w, res.build_s, res.senses_ms, res.step_ms, res.cpu_ms = time_world(n, warm, ticks)
+    res.ticks = ticks
+    res.collisions, res.frames_sent = w.stats.collisions, w.channel.stats.frames_sent
+    res.frames_delivered = w.channel.stats.frames_delivered
+    res.exact_fallbacks = dict(w.fast_stats)
+    if n <= scalar_up_to:
+        s_warm, s_ticks = SCALAR_TICKS.get(n, (1, 1))
+        if quick:
+            s_ticks = max(1, s_ticks // 3)
+        _, _, a, b, _ = time_world(n, s_warm, s_ticks, scalar=True)
+        res.scalar_ms, res.scalar_ticks = a + b, s_ticks
+    return res
+
+
+def slope(ns, ms) -> float | None:
+    pts = [(math.log(n), math.log(m)) for n, m in zip(ns, ms) if m and m > 0]
+    if len(pts) < 2:
+        return None
+    x, y = np.array(pts).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
+# -- output --------------------------------------------------------------------------------------
+def _f(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def render_zenoh(console: Console, rows: list[dict], quick: bool) -> None:
+    t = Table(title=f"zenoh colony vs bare Zenoh lockstep echo ({os.cpu_count()} cores{', --quick' if quick else ''})",
+              caption="colony = router + world process (physics) + N robot processes (brains); echo = transport only")
+    for name in ("N", "gens", "colony ticks/s", "echo ticks/s", "colony / echo", "colony CPU ms/tick\nworld+router",
+                 "colony CPU ms/tick\nrobots (sum)", "others\ncores"):
+        t.add_column(name, justify="right")
+    for r in rows:
+        c, e = r["colony"], r["echo"]
+        q = r["ratio"]
+        mark = "" if q is None else ("green" if q >= TARGET_RATIO else "red")
+        t.add_row(str(r["n"]), _f(c.get("generations"), "d"), _f(c.get("ticks_per_s"), ",.0f"),
+                  _f(e.get("ticks_per_s"), ",.0f"),
+                  "-" if q is None else f"[{mark}]{q:.2f}[/{mark}]",
+                  _f(c.get("world_router_ms_per_tick"), ".2f"), _f(c.get("robots_ms_per_tick"), ".2f"),
+                  _f(c.get("others_cores"), ".2f"))
+    console.print(t)
+    for r in rows:
+        for kind in ("colony", "echo"):
+            if r[kind].get("error"):
+                console.print(f"[red]{kind} N={r['n']} failed: {r[kind]['error']}[/red]")
+
+
+def render_world(console: Console, rows: list[WorldResult], quick: bool) -> tuple[float | None, float | None]:
+    t = Table(title=f"inproc world at {DENSITY:g} robots/m² (World.senses + World.step, fixed policy"
+                    f"{', --quick' if quick else ''})",
+              caption="ms per tick = wall time of senses() + step(); real time = 0.1 s / (ms per tick)")
+    for name in ("N", "arena\nm", "boxes", "ticks", "senses\nms", "step\nms", "ms/tick", "CPU\nms/tick",
+                 "x real\ntime", "scalar\nms/tick", "speed-\nup", "colli-\nsions", "frames\nsent/deliv."):
+        t.add_column(name, justify="right", style="bold" if name in ("ms/tick", "x real time") else None)
+    for r in rows:
+        target = 10.0 if r.robots == 1024 else 1.0 if r.robots == 4096 else None
+        rt = f"{r.realtime:,.1f}"
+        if target is not None:
+            rt = f"[{'green' if r.realtime >= target else 'red'}]{rt}[/]"
+        t.add_row(str(r.robots), f"{r.arena_m:.1f}", str(r.obstacles), str(r.ticks), f"{r.senses_ms:.2f}",
+                  f"{r.step_ms:.2f}", f"{r.ms:.2f}", f"{r.cpu_ms:.2f}", rt, _f(r.scalar_ms, ".1f"),
+                  "-" if r.scalar_ms is None else f"{r.scalar_ms / r.ms:.0f}x", str(r.collisions),
+                  f"{r.frames_sent}/{r.frames_delivered}")
+    console.print(t)
+    ns = [r.robots for r in rows]
+    s_wall, s_cpu = slope(ns, [r.ms for r in rows]), slope(ns, [r.cpu_ms for r in rows])
+    big = [r for r in rows if r.robots >= 256]
+    s_big = slope([r.robots for r in big], [r.ms for r in big]) if len(big) < len(rows) else None
+    s_scalar = slope([r.robots for r in rows if r.scalar_ms], [r.scalar_ms for r in rows if r.scalar_ms])
+    if s_wall is not None:
+        verdict = "about linear" if s_wall < 1.3 else "[red]super-linear[/red]"
+        console.print(f"fitted slope of log(ms per tick) vs log(N), N = {', '.join(map(str, ns))}: "
+                      f"[bold]{s_wall:.2f}[/bold] wall, {s_cpu:.2f} CPU ({verdict}; 1 = linear, 2 = quadratic)"
+                      + (f"; N >= 256 only: {s_big:.2f} wall" if s_big is not None else "")
+                      + (f"; scalar reference (N <= {max(r.robots for r in rows if r.scalar_ms)}): {s_scalar:.2f}"
+                         if s_scalar is not None else ""))
+    fb: dict[str, int] = {}
+    for r in rows:
+        for k, v in r.exact_fallbacks.items():
+            fb[k] = fb.get(k, 0) + v
+    console.print("decisions re-taken by the exact scalar definitions (near a threshold, or bumpers "
+                  f"before the first step): {fb}")
+    return s_wall, s_cpu
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="shorter runs (a smoke test, noisier numbers)")
+    p.add_argument("--json", metavar="FILE", help="also write the numbers as JSON to FILE")
+    p.add_argument("--no-zenoh", action="store_true", help="skip the zenoh colony and echo runs")
+    p.add_argument("--no-world", action="store_true", help="skip the inproc world runs")
+    p.add_argument("--scalar-up-to", type=int, default=256, metavar="N",
+                   help="time the scalar reference world for N up to this (default 256; 0 = never)")
+    args = p.parse_args(argv)
+
+    def on_term(*_):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)  # so that every finally: runs and stops our processes
+    console = Console(width=None if sys.stdout.isatty() else 130)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+    if load > 0.5:
+        console.print(f"[yellow]load average {load:.2f} before the bench: other processes compete for "
+                      "the cores (see 'others cores'); wall-time figures are inflated[/yellow]")
+    t0 = time.perf_counter()
+    zenoh_rows: list[dict] = []
+    world_rows: list[WorldResult] = []
+    gens = GENERATIONS_QUICK if args.quick else GENERATIONS
+    echo_s, warm_s = (1.0, 0.3) if args.quick else (3.0, 1.0)
+    try:
+        if not args.no_world:
+            for n in WORLD_N:
+                with console.status(f"inproc world N={n} ..."):
+                    r = world_bench(n, args.quick, args.scalar_up_to)
+                world_rows.append(r)
+                console.log(f"world N={n}: {r.ms:.2f} ms/tick ({r.realtime:.1f}x real time)"
+                            + (f", scalar {r.scalar_ms:.1f} ms/tick" if r.scalar_ms else ""))
+        if not args.no_zenoh:
+            for n in ZENOH_N:  # the echo right before the colony of the same N: about the same load
+                with console.status(f"zenoh echo N={n} ..."):
+                    e = echo_run(n, echo_s, warm_s)
+                console.log(f"echo N={n}: {e.ticks_per_s:,.0f} ticks/s" + (f" [red]{e.error}[/red]" if e.error else ""))
+                with console.status(f"zenoh colony N={n} ({gens[n]} generations) ..."):
+                    c = colony_run("zenoh", n, gens[n])
+                console.log(f"zenoh colony N={n}: {c.ticks_per_s:,.0f} ticks/s over {c.wall_s:.1f} s"
+                            + (f" [red]{c.error}[/red]" if c.error else ""))
+                ratio = (round(c.ticks_per_s / e.ticks_per_s, 3)
+                         if not c.error and not e.error and e.ticks_per_s else None)
+                zenoh_rows.append({"n": n, "colony": asdict(c), "echo": asdict(e), "ratio": ratio})
+    except KeyboardInterrupt:
+        console.print("[red]interrupted[/red]")
+        if zenoh_rows:
+            render_zenoh(console, zenoh_rows, args.quick)
+        if world_rows:
+            render_world(console, world_rows, args.quick)
+        return 130
+    total = time.perf_counter() - t0
+    s_wall = s_cpu = None
+    if zenoh_rows:
+        render_zenoh(console, zenoh_rows, args.quick)
+        for r in zenoh_rows:
+            if r["ratio"] is not None:
+                ok = r["ratio"] >= TARGET_RATIO
+                console.print(f"N={r['n']}: colony / {ECHO} = [bold]{r['ratio']:.2f}[/bold] "
+                              f"({'[green]meets[/green]' if ok else '[red]below[/red]'} the target >= {TARGET_RATIO})")
+    if world_rows:
+        s_wall, s_cpu = render_world(console, world_rows, args.quick)
+    console.print(f"bench wall time {total:.0f} s")
+    if args.json:
+        doc = {
+            "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
+                        "python": platform.python_version()},
+            "quick": args.quick, "bench_wall_s": round(total, 1), "loadavg_before": round(load, 2),
+            "zenoh": zenoh_rows,
+            "world": [asdict(r) | {"ms_per_tick": round(r.ms, 4), "realtime": round(r.realtime, 2)}
+                      for r in world_rows],
+            "world_slope_wall": s_wall, "world_slope_cpu": s_cpu, "density": DENSITY,
+        }
+        Path(args.json).write_text(json.dumps(doc, indent=2, default=str) + "\n")
+    failed = any(r["colony"].get("error") or r["echo"].get("error") for r in zenoh_rows)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
