@@ -37,6 +37,7 @@ class LinkStats:
     half_duplex: int = 0
     bit_errors: int = 0
     tx_refused: int = 0
+    frames_lost: int = 0
 
 
 def corrupt(frame: bytes, ber: float, rng: np.random.Generator) -> tuple[bytes, int]:
@@ -61,8 +62,9 @@ def garble(frame: bytes, other: bytes) -> bytes:
 class Channel:
     """All frames in flight in the arena; the world calls ``start``, ``advance`` and reads ``inbox``."""
 
-    def __init__(self, ber: float, rng: np.random.Generator):
+    def __init__(self, ber: float, rng: np.random.Generator, loss: float = 0.0):
         self.ber = ber
+        self.loss = loss
         self.rng = rng
         self.active: dict[int, Transmission] = {}
         self.inbox: dict[int, list[bytes]] = {}
@@ -112,6 +114,9 @@ class Channel:
                     other = next(iter(self.active.values())).frame if self.active else b"\xff"
                     frame = garble(tx.frame, other)
                 else:
+                    if self.loss > 0 and self.rng.random() < self.loss:
+                        self.stats.frames_lost += 1
+                        continue
                     frame, flips = corrupt(tx.frame, self.ber, self.rng)
                     self.stats.bit_errors += flips
                 self.inbox.setdefault(rx, []).append(frame)

@@ -55,6 +55,8 @@ from pega_core.interface import Action, Command, Phase, Quadrant, Sense
 
 from .arena import Layout, draw_layout
 from .config import WorldConfig
+from .faults import apply as apply_faults
+from .faults import faults_by_robot
 from .ir_link import Channel
 
 ROBOT, STATIC = 1, 2
@@ -170,7 +172,8 @@ class World:
         self.robot_ids = list(range(n_robots))
         self.alive: set[int] = set(self.robot_ids)
         self.commands: dict[int, Command] = {i: Command(Action.STOP) for i in self.robot_ids}
-        self.channel = Channel(cfg.bit_error_rate, rng)
+        self.channel = Channel(cfg.bit_error_rate, rng, cfg.frame_loss_rate)
+        self._faults = faults_by_robot(cfg.sensor_faults)
         self.stats = WorldStats()
         self._last_ir: dict[int, tuple[bool, bool]] = {}
         self.arena_info = {
@@ -588,7 +591,15 @@ class World:
         return out
 
     def senses(self) -> dict[int, Sense]:
-        """This loop's Sense for every live robot, keyed by id."""
+        """This loop's Sense for every live robot, keyed by id, as its (possibly faulty) sensors read it."""
+        out = self._true_senses()
+        if self._faults:
+            for i in sorted(out):
+                if i in self._faults:
+                    out[i] = apply_faults(out[i], self._faults[i], self.rng)
+        return out
+
+    def _true_senses(self) -> dict[int, Sense]:
         ids = sorted(self.alive)
         if len(ids) <= self.scalar_max:
             out = {}
