@@ -18,6 +18,7 @@ import numpy as np
 from pega_core.interface import Command, GenerationRecord, Phase, Sense
 from pega_core.seeds import world_rng
 from world import World
+from world.faults import faults_by_robot
 
 from .config import ColonyConfig
 
@@ -57,6 +58,7 @@ class ColonyResult:
     world: dict
     channel: dict
     transport: dict
+    sensor_faults: dict
 
 
 def run_colony(
@@ -132,6 +134,7 @@ def run_colony(
         last5_mean=float(np.mean(last5)) if last5 else None,
         final_best_mean=float(np.mean(list(best.values()))) if best else None,
         world=asdict(world.stats), channel=asdict(world.channel.stats), transport=transport.counters(),
+        sensor_faults={str(k): [str(f) for f in v] for k, v in faults_by_robot(cfg.world.sensor_faults).items()},
     )
 
 

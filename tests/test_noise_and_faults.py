@@ -1,0 +1,68 @@
+"""A noisy IR link never lets a corrupted string in; faulty sensors read as configured."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from deploy.launcher import launch
+from pega_core.brain import Brain
+from pega_core.genome import bits_to_str
+from services.config import from_dict
+from services.records import read_records
+from world import World, WorldConfig
+from world.faults import parse_fault
+
+
+def test_no_corrupted_string_is_accepted_at_bit_error_rate_1e_3(tmp_path, monkeypatch):
+    accepted = []
+    finish = Brain._finish
+
+    def spy(self, tick):
+        if self.remote is not None:
+            accepted.append((self.id, self.partner, bits_to_str(self.remote), self.remote_fitness))
+        return finish(self, tick)
+
+    monkeypatch.setattr(Brain, "_finish", spy)
+    cfg = from_dict({"world": {"bit_error_rate": 1e-3, "frame_loss_rate": 0.05},
+                     "brain": {"eval_s": 10.0, "seek_s": 30.0}}).with_run(
+        robots=3, generations=12, seed=3, transport="inproc")
+    summary = launch(cfg, tmp_path)
+    recs = read_records(tmp_path / "generations.jsonl")
+    sent = {(r["robot"], r["bits"], round(r["fitness"], 2)) for r in recs}
+    assert len(accepted) > 10
+    for rid, partner, bits, fit in accepted:
+        assert (partner, bits, fit) in sent, f"robot {rid} accepted a string robot {partner} never sent"
+    channel = summary["runs"][0]["channel"]
+    assert channel["bit_errors"] > 0 and channel["frames_lost"] > 0
+    assert max(r["retransmits"] for r in recs) > 0 and max(r["frames_bad"] for r in recs) > 0
+
+
+def test_faulty_sensors_read_as_configured_and_are_reported(tmp_path):
+    faults = ("0:ir_left:dead", "1:light:stuck:2", "2:ir_right:stuck:1")
+    w = World(WorldConfig(sensor_faults=faults), 3, np.random.default_rng(0))
+    seen = {0: set(), 1: set(), 2: set()}
+    for t in range(300):
+        s = w.senses()
+        seen[0].add(s[0].ir_left)
+        seen[1].add(s[1].light)
+        seen[2].add(s[2].ir_right)
+        w.step({})
+    assert seen == {0: {False}, 1: {2}, 2: {True}}
+    cfg = from_dict({"world": {"sensor_faults": list(faults)}}).with_run(robots=3, generations=1,
+                                                                         transport="inproc")
+    summary = launch(cfg, tmp_path)
+    assert summary["runs"][0]["sensor_faults"] == {"0": ["0:ir_left:dead"], "1": ["1:light:stuck:2"],
+                                                    "2": ["2:ir_right:stuck:1"]}
+    assert json.loads((tmp_path / "summary.json").read_text())["runs"][0]["sensor_faults"]["1"]
+
+
+def test_noisy_sensor_flips_sometimes():
+    noisy = World(WorldConfig(sensor_faults=("0:bumper:noisy:0.3",)), 1, np.random.default_rng(1))
+    values = []
+    for _ in range(200):
+        values.append(noisy.senses()[0].bumper)
+        noisy.step({})
+    assert 30 < sum(values) < 100, "a free robot's bumper should read True about 30 % of the time"
+    assert str(parse_fault("3:ir_left:noisy:0.25")) == "3:ir_left:noisy:0.25"
