@@ -233,43 +233,40 @@ def _start_view(cfg: ColonyConfig, args, listen: str | None) -> str:
     return listen or (None if getattr(args, "connect", None) else endpoint)
 
 
-def cmd_run(args) -> int:
+def _launch_command(args, cfg: ColonyConfig, out: Path, after=None) -> int:
+    """Shared body of `pega run` and `pega experiment`: launch, summarise, then ``after(out)``."""
     from rich.console import Console
 
     from .report_table import print_summary
 
     console = Console(stderr=True)
-    cfg = _resolve_run(args)
-    out = args.out or Path("runs") / f"{cfg.run.task}-{cfg.run.robots}r-s{cfg.run.seed}"
     _check_out(out, args.force)
     summary, interrupted = run_with_progress(cfg, out, args, console)
     print_summary(summary, out, console)
     if interrupted:
         console.print(f"[yellow]interrupted[/]: every process stopped; the records so far are in {out}")
         return 0
+    if after is not None:
+        after(out, console)
     return 1 if summary.get("failed_runs") else 0
+
+
+def cmd_run(args) -> int:
+    cfg = _resolve_run(args)
+    return _launch_command(args, cfg, args.out or Path("runs") / f"{cfg.run.task}-{cfg.run.robots}r-s{cfg.run.seed}")
 
 
 def cmd_experiment(args) -> int:
-    from rich.console import Console
-
     from analysis.report import write_report
 
     from .experiments import experiment_config
-    from .report_table import print_summary
 
-    console = Console(stderr=True)
+    def report(out: Path, console) -> None:
+        write_report(out, title=args.name)
+        console.print(f"report: {out / 'report' / 'summary.md'}")
+
     cfg = _resolve_run(args, experiment_config(args.name))
-    out = args.out or Path("runs") / f"{args.name}-s{cfg.run.seed}"
-    _check_out(out, args.force)
-    summary, interrupted = run_with_progress(cfg, out, args, console)
-    print_summary(summary, out, console)
-    if interrupted:
-        console.print(f"[yellow]interrupted[/]: the records so far are in {out}; no report written")
-        return 0
-    write_report(out, title=args.name)
-    console.print(f"report: {out / 'report' / 'summary.md'}")
-    return 1 if summary.get("failed_runs") else 0
+    return _launch_command(args, cfg, args.out or Path("runs") / f"{args.name}-s{cfg.run.seed}", report)
 
 
 def cmd_report(args) -> int:
