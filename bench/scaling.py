@@ -30,7 +30,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import signal
 import sys
 import time
@@ -45,7 +44,7 @@ import numpy as np  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from bench.ticks import ECHO, colony_run, echo_run  # noqa: E402
+from bench.ticks import ECHO, colony_run, echo_run, run_header  # noqa: E402
 from pega_core import protocol  # noqa: E402
 from pega_core.interface import Action, Command, Sense  # noqa: E402
 from world import World, WorldConfig  # noqa: E402
@@ -289,9 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     console.print(f"bench wall time {total:.0f} s")
     if args.json:
         doc = {
-            "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
-                        "python": platform.python_version()},
-            "quick": args.quick, "bench_wall_s": round(total, 1), "loadavg_before": round(load, 2),
+            **run_header(args.quick, total, load),
             "zenoh": zenoh_rows,
             "world": [asdict(r) | {"ms_per_tick": round(r.ms, 4), "realtime": round(r.realtime, 2)}
                       for r in world_rows],

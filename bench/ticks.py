@@ -128,6 +128,13 @@ def children() -> dict[int, str]:
     return out
 
 
+def run_header(quick: bool, total_s: float, load: float) -> dict:
+    """The machine and run facts every bench's --json output starts with."""
+    return {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
+                        "python": platform.python_version()},
+            "quick": quick, "bench_wall_s": round(total_s, 1), "loadavg_before": round(load, 2)}
+
+
 def machine_busy_s() -> float | None:
     """CPU seconds the whole machine spent busy since boot (all cores), from /proc/stat."""
     try:
@@ -458,9 +465,7 @@ def main(argv: list[str] | None = None) -> int:
     console.print(f"bench wall time {total:.0f} s")
     if args.json:
         doc = {
-            "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
-                        "python": platform.python_version()},
-            "quick": args.quick, "bench_wall_s": round(total, 1), "loadavg_before": round(load, 2),
+            **run_header(args.quick, total, load),
             "message_bytes": {"sense": sizes[0], "act": sizes[1]},
             "results": [asdict(r) | {"robot_ticks_per_s": round(r.robot_ticks_per_s, 1)} for r in results],
             "ratio_colony_over_echo": {str(n): q for n, q in ratios(results, ECHO).items()},
