@@ -118,17 +118,21 @@ def _write_sweep_report(path: Path, threshold: float | None) -> dict:
                 continue
             t = ttt[(m, n)]
             reached = t[~np.isnan(t)]
+            # runs that never reached it count as "later than the budget": the median is defined
+            # only when at least half the runs reached the threshold
+            median = float(np.median(np.where(np.isnan(t), np.inf, t)))
             table[(m, n)] = {"reached": int(len(reached)), "runs": int(len(t)),
-                             "median_min": float(np.median(reached)) if len(reached) else None}
-            if len(reached):
+                             "median_min": median if np.isfinite(median) else None}
+            if table[(m, n)]["median_min"] is not None:
                 xs.append(n)
-                med.append(np.median(reached))
+                med.append(median)
                 lo.append(np.percentile(reached, 25))
                 hi.append(np.percentile(reached, 75))
         if xs:
             ax.errorbar(xs, med, yerr=[np.subtract(med, lo), np.subtract(hi, med)], marker="o", capsize=3,
                         color=f"C{i}", label=m)
-    ax.set(xscale="log", xlabel="colony size N", ylabel=f"minutes to reach {threshold:.0f} % (median, IQR)")
+    ax.set(xscale="log", xlabel="colony size N",
+           ylabel=f"minutes to {threshold:.0f} % (median over runs; IQR of those that reached it)")
     ax.set_xticks(sizes, [str(n) for n in sizes])
     ax.legend(fontsize=8)
     fig.tight_layout()

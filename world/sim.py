@@ -87,7 +87,7 @@ def _ang_eps(a: np.ndarray) -> np.ndarray:
 class WorldStats:
     """Physical counters for the run summary."""
 
-    collisions: int = 0
+    collisions: int = 0  # bumper onsets: a robot's bumper pressed in a loop after a loop it was free
     deaths: int = 0
 
 
@@ -181,8 +181,7 @@ class World:
             "ir_angle_deg": cfg.ir_angle_deg, "ir_reach": cfg.ir_threshold,
             "boxes": [[b.x, b.y, b.half] for b in self.layout.boxes],
         }
-        self.space.on_collision(ROBOT, ROBOT, begin=_on_begin, data=self.stats)
-        self.space.on_collision(ROBOT, STATIC, begin=_on_begin, data=self.stats)
+        self._bumped: dict[int, bool] = {}
         a, c = math.radians(cfg.ir_angle_deg), math.radians(cfg.ir_cone_deg)
         self._ir_rays = ((a - c, a, a + c), (-a + c, -a, -a - c))
         self._ir_filters = [pymunk.ShapeFilter(group=i + 1, mask=SEEN_BY_IR) for i in self.robot_ids]
@@ -593,6 +592,10 @@ class World:
     def senses(self) -> dict[int, Sense]:
         """This loop's Sense for every live robot, keyed by id, as its (possibly faulty) sensors read it."""
         out = self._true_senses()
+        for i, sense in out.items():
+            if sense.bumper and not self._bumped.get(i, False):
+                self.stats.collisions += 1
+            self._bumped[i] = sense.bumper
         if self._faults:
             for i in sorted(out):
                 if i in self._faults:
@@ -770,6 +773,3 @@ class World:
             "arena": self.arena_info,
         }
 
-
-def _on_begin(arbiter: pymunk.Arbiter, space: pymunk.Space, stats: WorldStats) -> None:
-    stats.collisions += 1
