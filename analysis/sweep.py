@@ -124,15 +124,16 @@ def _write_sweep_report(path: Path, threshold: float | None) -> dict:
             table[(m, n)] = {"reached": int(len(reached)), "runs": int(len(t)),
                              "median_min": median if np.isfinite(median) else None}
             if table[(m, n)]["median_min"] is not None:
+                all_runs = np.where(np.isnan(t), budget, t)  # never reached: at least the budget
                 xs.append(n)
                 med.append(median)
-                lo.append(np.percentile(reached, 25))
-                hi.append(np.percentile(reached, 75))
+                lo.append(min(median, float(np.percentile(all_runs, 25))))
+                hi.append(max(median, float(np.percentile(all_runs, 75))))
         if xs:
             ax.errorbar(xs, med, yerr=[np.subtract(med, lo), np.subtract(hi, med)], marker="o", capsize=3,
                         color=f"C{i}", label=m)
     ax.set(xscale="log", xlabel="colony size N",
-           ylabel=f"minutes to {threshold:.0f} % (median over runs; IQR of those that reached it)")
+           ylabel=f"minutes to {threshold:.0f} % (median, IQR over runs)")
     ax.set_xticks(sizes, [str(n) for n in sizes])
     ax.legend(fontsize=8)
     fig.tight_layout()
