@@ -221,10 +221,11 @@ class World:
         than the threshold from the robot's surface (the lamp is not seen)."""
         cfg, b = self.cfg, self.bodies[i]
         reach = cfg.robot_radius + cfg.ir_range
+        pos, angle = b.position, b.angle  # read once: each access crosses into pymunk
         for rel in self._ir_rays[side]:
-            a = b.angle + rel
-            end = (b.position.x + reach * math.cos(a), b.position.y + reach * math.sin(a))
-            hit = self.space.segment_query_first(b.position, end, 0.0, self._ir_filters[i])
+            a = angle + rel
+            end = (pos.x + reach * math.cos(a), pos.y + reach * math.sin(a))
+            hit = self.space.segment_query_first(pos, end, 0.0, self._ir_filters[i])
             if hit is not None and hit.alpha * reach - cfg.robot_radius < cfg.ir_threshold:
                 return True
         return False
