@@ -118,3 +118,22 @@ class StateTap:
     def wait_for(self, pred, timeout=60.0) -> bool:
         with self.cond:
             return self.cond.wait_for(lambda: bool(self.last) and pred(self.last), timeout)
+
+
+@pytest.fixture
+def received(monkeypatch):
+    """Every string a brain accepted from a partner, as (robot, generation, partner, bits, fitness),
+    captured when the generation ends; robots that learned alone are left out."""
+    from pega_core.brain import Brain
+    from pega_core.genome import bits_to_str
+
+    got: list[tuple[int, int, int, str, float]] = []
+    finish = Brain._finish
+
+    def spy(self, tick):
+        if self.remote is not None:
+            got.append((self.id, self.generation, self.partner, bits_to_str(self.remote), self.remote_fitness))
+        return finish(self, tick)
+
+    monkeypatch.setattr(Brain, "_finish", spy)
+    return got

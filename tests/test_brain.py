@@ -34,22 +34,11 @@ def drive(brains, ticks, linked=True, light=0, ber=0.0, seed=0):
     return recs, chan
 
 
-def test_two_robots_exchange_their_current_strings_and_fitness():
+def test_two_robots_exchange_their_current_strings_and_fitness(received):
     a, b = Brain(0, CFG, np.random.default_rng(1)), Brain(1, CFG, np.random.default_rng(2))
     cur = {0: bits_to_str(a.current), 1: bits_to_str(b.current)}
-    seen = {}
-    orig_finish = Brain._finish
-
-    def spy(self, tick):
-        seen[self.id] = (None if self.remote is None else bits_to_str(self.remote), self.remote_fitness,
-                         self.partner)
-        return orig_finish(self, tick)
-
-    Brain._finish = spy
-    try:
-        recs, chan = drive({0: a, 1: b}, 60)
-    finally:
-        Brain._finish = orig_finish
+    recs, chan = drive({0: a, 1: b}, 60)
+    seen = {rid: (bits, fit, partner) for rid, gen, partner, bits, fit in received if gen == 0}
     first = {r.robot: r for r in recs if r.generation == 0}
     assert set(first) == {0, 1}
     assert seen[0][0] == cur[1] and seen[1][0] == cur[0], "each robot holds the other's current string"
@@ -69,27 +58,15 @@ def test_without_a_link_the_seek_times_out_and_the_robot_learns_alone():
     assert a.stats.seek_timeouts == 3 and a.phase == Phase.DONE
 
 
-def test_corrupted_frames_are_never_accepted():
+def test_corrupted_frames_are_never_accepted(received):
     a, b = Brain(0, CFG, np.random.default_rng(1)), Brain(1, CFG, np.random.default_rng(2))
-    accepted = []
-    orig_finish = Brain._finish
-
-    def spy(self, tick):
-        if self.remote is not None:
-            accepted.append((self.id, self.generation, bits_to_str(self.remote), self.remote_fitness))
-        return orig_finish(self, tick)
-
-    Brain._finish = spy
-    try:
-        recs, chan = drive({0: a, 1: b}, 600, ber=0.005, seed=3)
-    finally:
-        Brain._finish = orig_finish
+    recs, chan = drive({0: a, 1: b}, 600, ber=0.005, seed=3)
     assert chan.stats.bit_errors > 0 and a.stats.frames_bad + b.stats.frames_bad > 0
     sent = {(r.robot, r.generation): (r.bits, round(r.fitness, 2)) for r in recs}
-    assert accepted, "some exchange should get through at this error rate"
-    for rid, gen, bits, fit in accepted:
-        other = 1 - rid
-        assert (bits, fit) in {sent[k] for k in sent if k[0] == other}, "a corrupted string was accepted"
+    assert received, "some exchange should get through at this error rate"
+    for rid, gen, partner, bits, fit in received:
+        assert partner == 1 - rid
+        assert (bits, fit) in {sent[k] for k in sent if k[0] == partner}, "a corrupted string was accepted"
 
 
 def test_done_robot_stops_and_emits_nothing():

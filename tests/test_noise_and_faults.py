@@ -7,32 +7,21 @@ import json
 import numpy as np
 
 from deploy.launcher import launch
-from pega_core.brain import Brain
-from pega_core.genome import bits_to_str
 from services.config import from_dict
 from services.records import read_records
 from world import World, WorldConfig
 from world.faults import parse_fault
 
 
-def test_no_corrupted_string_is_accepted_at_bit_error_rate_1e_3(tmp_path, monkeypatch):
-    accepted = []
-    finish = Brain._finish
-
-    def spy(self, tick):
-        if self.remote is not None:
-            accepted.append((self.id, self.partner, bits_to_str(self.remote), self.remote_fitness))
-        return finish(self, tick)
-
-    monkeypatch.setattr(Brain, "_finish", spy)
+def test_no_corrupted_string_is_accepted_at_bit_error_rate_1e_3(tmp_path, received):
     cfg = from_dict({"world": {"bit_error_rate": 1e-3, "frame_loss_rate": 0.05},
                      "brain": {"eval_s": 10.0, "seek_s": 30.0}}).with_run(
         robots=3, generations=12, seed=3, transport="inproc")
     summary = launch(cfg, tmp_path)
     recs = read_records(tmp_path / "generations.jsonl")
     sent = {(r["robot"], r["bits"], round(r["fitness"], 2)) for r in recs}
-    assert len(accepted) > 10
-    for rid, partner, bits, fit in accepted:
+    assert len(received) > 10
+    for rid, _gen, partner, bits, fit in received:
         assert (partner, bits, fit) in sent, f"robot {rid} accepted a string robot {partner} never sent"
     channel = summary["runs"][0]["channel"]
     assert channel["bit_errors"] > 0 and channel["frames_lost"] > 0
