@@ -356,31 +356,27 @@ def _uniform_index_check(indices: np.ndarray, length: int) -> None:
     assert np.all(np.abs(counts - expected) < tol), f"index counts {counts.tolist()}"
 
 
-def test_mutated_bit_index_is_uniform():
-    rng = np.random.default_rng(31)
-    current = bits("0110100")
+def _changed_indices(event, current, current_f, best, best_f, seed):
+    """Over 20000 steps, the one bit index that ``event`` changed each time it happened."""
+    rng = np.random.default_rng(seed)
     idx = []
     for _ in range(20000):
-        out, ev = pega_step(current, 0.0, current, 0.0, None, None, rng)
-        if ev == "mutation":
+        out, ev = pega_step(current, current_f, best, best_f, None, None, rng)
+        if ev == event:
             d = diff_indices(out, current)
             assert len(d) == 1
             idx.append(d[0])
     assert len(idx) > 5000
-    _uniform_index_check(np.array(idx), 7)
+    return np.array(idx)
+
+
+def test_mutated_bit_index_is_uniform():
+    current = bits("0110100")
+    _uniform_index_check(_changed_indices("mutation", current, 0.0, current, 0.0, 31), 7)
 
 
 def test_best_bit_index_is_uniform():
-    rng = np.random.default_rng(32)
-    idx = []
-    for _ in range(20000):
-        out, ev = pega_step(CUR7, 50.0, BEST7, 60.0, None, None, rng)
-        if ev == "best_bit":
-            d = diff_indices(out, CUR7)
-            assert len(d) == 1
-            idx.append(d[0])
-    assert len(idx) > 5000
-    _uniform_index_check(np.array(idx), 7)
+    _uniform_index_check(_changed_indices("best_bit", CUR7, 50.0, BEST7, 60.0, 32), 7)
 
 
 # --------------------------------------------------------------------------- purity
