@@ -34,13 +34,9 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
         view_for(robots or len(snap["robots"])).on_state(snap)
 
     def on_status(sample):
-        raw = sample.payload.to_bytes()
         try:
-            import msgpack
-
-            n_bits = len(msgpack.unpackb(raw).get("bits", ""))
-            rec = wire.decode_status(raw, n_bits)
-        except Exception:
+            rec = wire.decode_status(sample.payload.to_bytes())
+        except wire.BadMessage:
             return
         if robots or "view" in holder:
             view_for(robots or 1).on_record(rec)

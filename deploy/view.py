@@ -644,8 +644,6 @@ class LiveModel:
     # the window's thread ----------------------------------------------------------------------
     def pump(self) -> bool:
         """Apply what arrived since the last call; True if anything changed."""
-        import msgpack
-
         from services import wire
 
         changed = False
@@ -653,8 +651,7 @@ class LiveModel:
             rec = self._records.popleft()
             try:
                 if isinstance(rec, (bytes, bytearray)):
-                    n_bits = len(msgpack.unpackb(rec).get("bits", ""))
-                    rec = wire.record_to_dict(wire.decode_status(rec, n_bits))
+                    rec = wire.record_to_dict(wire.decode_status(rec))
                 rec = _record_dict(rec)
                 self.stats.setdefault(int(rec.get("run", 0)), ColonyStats()).add(rec)
                 changed = True

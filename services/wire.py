@@ -164,8 +164,16 @@ def decode_record_dict(d, n_bits: int, robot: int | None = None) -> GenerationRe
     )
 
 
-def decode_status(raw: bytes, n_bits: int) -> GenerationRecord:
-    return decode_record_dict(_unpack(raw), n_bits)
+def decode_status(raw: bytes, n_bits: int | None = None) -> GenerationRecord:
+    """A validated status record; ``n_bits`` None (a listener that does not know the task's
+    layout) takes the length of the record's own ``bits``, which ``best_bits`` must share."""
+    d = _unpack(raw)
+    if n_bits is None:
+        bits = d.get("bits")
+        if type(bits) is not str or not bits:
+            raise BadMessage("bad_bits", f"bits={bits!r}")
+        n_bits = len(bits)
+    return decode_record_dict(d, n_bits)
 
 
 # -- world state and end -----------------------------------------------------------------------

@@ -86,3 +86,11 @@ def test_config_toml_round_trip_and_overrides():
     assert cfg.world.tick_s == cfg.run.tick_s and cfg.brain.generations == cfg.run.generations
     with pytest.raises(ConfigError, match="brain.task"):
         from_dict({"brain": {"task": "avoidance"}})
+
+
+def test_status_decodes_without_knowing_the_layout():
+    assert wire.decode_status(wire.encode_status(REC)) == REC
+    bad = {**wire.record_to_dict(REC), "best_bits": "0110"}
+    with pytest.raises(wire.BadMessage) as err:
+        wire.decode_status(msgpack.packb(bad))
+    assert err.value.kind == "bad_bits"
