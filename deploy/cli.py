@@ -66,6 +66,12 @@ def _common_run_options(p, runs_default="1") -> None:
     p.add_argument("--quiet", action="store_true", help="no live progress")
     p.add_argument("--record", type=nonneg_int, metavar="K",
                    help="record the world state every K ticks into runs/NNN/states.msgpack (for replay)")
+    p.add_argument("--checkpoint", type=nonneg_int, metavar="K",
+                   help="checkpoint world and robots every K ticks (runs/NNN/checkpoint.msgpack) so "
+                        "--resume continues from there; K is part of the configuration (default 0: off)")
+    p.add_argument("--resume", type=Path, metavar="DIR",
+                   help="continue the interrupted runs in DIR (its config.toml) from their last checkpoint, "
+                        "or from their start; finished runs are kept. Records equal an uninterrupted run's")
     p.add_argument("--view", action="store_true", help="zenoh: open the arena view (pega view) on this colony")
     p.add_argument("--restart-dead", action="store_true",
                    help="zenoh: restart a robot process that crashes, from its state file")
@@ -161,17 +167,36 @@ def build_parser() -> Parser:
     return p
 
 
+FIXED_ON_RESUME = ("config", "task", "robots", "generations", "seed", "runs", "transport", "colony",
+                   "record", "checkpoint", "out", "force")
+
+
 def _resolve_run(args, base: ColonyConfig | None = None) -> ColonyConfig:
+    if getattr(args, "resume", None) is not None:
+        return _resume_config(args)
     if base is None:
         base = load(args.config) if getattr(args, "config", None) else ColonyConfig()
     return base.with_run(task=getattr(args, "task", None), robots=args.robots, generations=args.generations,
                          seed=args.seed, runs=args.runs, transport=args.transport,
-                         colony=getattr(args, "colony", None), record_every=getattr(args, "record", None))
+                         colony=getattr(args, "colony", None), record_every=getattr(args, "record", None),
+                         checkpoint_every=getattr(args, "checkpoint", None))
+
+
+def _resume_config(args) -> ColonyConfig:
+    """--resume DIR: the configuration the runs in DIR were started with (nothing may change it)."""
+    given = [f"--{k}" for k in FIXED_ON_RESUME if getattr(args, k, None) not in (None, False)]
+    if given:
+        raise ConfigError(f"--resume continues DIR with its own configuration; drop {', '.join(given)}")
+    if not (args.resume / "config.toml").exists():
+        raise ConfigError(f"--resume: {args.resume} holds no run (no config.toml)")
+    args.out = args.resume
+    return load(args.resume / "config.toml")
 
 
 def _check_out(out: Path, force: bool) -> None:
     if (out / "generations.jsonl").exists() and not force:
-        raise ConfigError(f"{out} already holds a run; pass --force to overwrite or choose another --out")
+        raise ConfigError(f"{out} already holds a run; pass --force to overwrite, choose another --out, "
+                          f"or continue it with --resume {out}")
 
 
 def run_with_progress(cfg: ColonyConfig, out: Path, args, console) -> tuple[dict, bool]:
@@ -198,7 +223,7 @@ def run_with_progress(cfg: ColonyConfig, out: Path, args, console) -> tuple[dict
         if getattr(args, "view", False):
             listen = _start_view(cfg, args, listen)
         return launch(cfg, out, listen=listen, connect=getattr(args, "connect", None),
-                      jobs=args.jobs, view=view, remote_ids=remote,
+                      jobs=args.jobs, view=view, remote_ids=remote, resume=args.resume is not None,
                       restart_dead=getattr(args, "restart_dead", False),
                       secure=getattr(args, "secure", False)), False
     except KeyboardInterrupt:
@@ -240,11 +265,14 @@ def _launch_command(args, cfg: ColonyConfig, out: Path, after=None) -> int:
     from .report_table import print_summary
 
     console = Console(stderr=True)
-    _check_out(out, args.force)
+    if args.resume is None:
+        _check_out(out, args.force)
     summary, interrupted = run_with_progress(cfg, out, args, console)
     print_summary(summary, out, console)
     if interrupted:
-        console.print(f"[yellow]interrupted[/]: every process stopped; the records so far are in {out}")
+        console.print(f"[yellow]interrupted[/]: every process stopped; the records so far are in {out}; "
+                      f"continue with: pega {args.command}{' ' + args.name if args.command == 'experiment' else ''} "
+                      f"--resume {out}")
         return 0
     if after is not None:
         after(out, console)

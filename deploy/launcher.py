@@ -22,7 +22,7 @@ from pega_core.tasks import get_task
 from services.colony import run_into
 from services.config import ColonyConfig, from_dict, to_toml
 from services.inproc import InprocTransport
-from services.records import merge_runs, run_dir, write_json_atomic
+from services.records import merge_runs, read_checkpoint, run_dir, write_json_atomic
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -58,14 +58,55 @@ def stop_all(procs: list[subprocess.Popen], grace_s: float = 5.0) -> None:
             p.wait()
 
 
-def run_inproc_one(cfg_toml: str, run: int, out: str, view=None) -> dict:
-    """One run over the inproc transport, written to its run directory; returns its summary."""
+def run_inproc_one(cfg_toml: str, run: int, out: str, view=None, resume: bool = False) -> dict:
+    """One run over the inproc transport, written to its run directory; returns its summary.
+
+    ``resume``: continue from the run directory's checkpoint if it has one."""
     import tomllib
 
     cfg = from_dict(tomllib.loads(cfg_toml))
-    return run_into(cfg, run, InprocTransport(cfg, run), run_dir(Path(out), run), "inproc",
+    d = run_dir(Path(out), run)
+    ck = read_checkpoint(d) if resume else None
+    transport = InprocTransport(cfg, run, brains=ck["brains"] if ck else None)
+    return run_into(cfg, run, transport, d, "inproc", resume=ck,
                     on_record=view.on_record if view is not None else None,
                     on_state=view.on_state if view is not None else None)
+
+
+PIDS = "pids.json"
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def reap_orphans(out: Path, grace_s: float = 5.0) -> list[int]:
+    """Stop the processes a killed launcher left running for ``out`` (its ``pids.json``), by PID,
+    only those whose command line still names ``out``; the PIDs stopped."""
+    try:
+        pids = [int(p) for p in json.loads((out / PIDS).read_text())]
+    except (OSError, ValueError, TypeError):
+        return []
+    ours = str(out / "config.toml")  # every world and robot process of ``out`` is given it
+
+    def left_running(pid: int) -> bool:
+        cmd = _cmdline(pid)
+        return ours in cmd and "services." in cmd
+
+    found = [p for p in pids if p != os.getpid() and left_running(p)]
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for p in found:
+            try:
+                os.kill(p, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + grace_s
+        while time.monotonic() < deadline and any(left_running(p) for p in found):
+            time.sleep(0.05)
+    return found
 
 
 class ZenohColony:
@@ -84,6 +125,7 @@ class ZenohColony:
         self.remote_ids = remote_ids
         self.restart_dead = restart_dead
         self.restarts = 0
+        self.world_restarts = 0
         self.current_run: dict[int, int] = {}
         self.finished = False
         self.endpoint = connect or listen or bus.free_endpoint()
@@ -141,18 +183,27 @@ class ZenohColony:
     def lane_name(self, lane: int) -> str:
         return self.cfg.run.colony if self.lanes == 1 else f"{self.cfg.run.colony}.{lane}"
 
-    def start_run(self, run: int, lane: int = 0) -> None:
-        """Start run ``run``'s world and robot processes on ``lane``."""
+    def start_run(self, run: int, lane: int = 0, resume: bool = False) -> None:
+        """Start run ``run``'s world and robot processes on ``lane``.
+
+        ``resume``: continue from the run directory's checkpoint, if it has one (the world from its
+        file, the robots active then from theirs); otherwise the run starts from the beginning.
+        Robots on other hosts (``remote_ids``) keep no checkpoint here, so such a run restarts."""
         cfg_path = str(self.out / "config.toml")
         common = ["--config", cfg_path, "--run", str(run), "--connect", self.endpoint,
                   "--colony", self.lane_name(lane)]
         logs = self.out / "logs"
+        ck = read_checkpoint(run_dir(self.out, run)) if resume and not self.remote_ids else None
         world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run)),
-                                              *self.credentials_args()],
+                                              *(["--resume"] if ck else []), *self.credentials_args()],
                       logs / f"world-{run:03d}.log")
         self.current_run[lane] = run
         self._common[lane] = common
-        robots = [self._spawn_robot(lane, run, i) for i in range(self.cfg.run.robots) if i not in self.remote_ids]
+        ids = [i for i in range(self.cfg.run.robots) if i not in self.remote_ids]
+        if ck is not None:  # finished or dead robots get no more senses: no process
+            robots = [self._spawn_robot(lane, run, i, from_tick=ck["tick"]) for i in ck["active"]]
+        else:
+            robots = [self._spawn_robot(lane, run, i) for i in ids]
         with self._lock:
             self.running[lane] = (world, robots)
             self.world, self.robots = world, robots
@@ -162,34 +213,49 @@ class ZenohColony:
         """Robot ``robot``'s non-volatile memory in run ``run``."""
         return run_dir(self.out, run) / "state" / f"robot-{robot:03d}.state"
 
-    def _spawn_robot(self, lane: int, run: int, robot: int, resume: bool = False) -> subprocess.Popen:
+    def _spawn_robot(self, lane: int, run: int, robot: int, resume: bool = False,
+                     from_tick: int | None = None) -> subprocess.Popen:
         args = [*self._common[lane], "--id", str(robot), "--state", str(self.state_path(run, robot)),
                 *self.credentials_args(robot)]
-        return spawn("services.robot_node", [*args, "--resume"] if resume else args,
-                     self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log")
+        if resume:
+            args.append("--resume")
+        if from_tick is not None:
+            args += ["--from-checkpoint", str(from_tick)]
+        p = spawn("services.robot_node", args, self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log")
+        p.robot_id = robot
+        return p
 
     def _refresh_procs(self) -> None:
         self.procs = [p for w, rs in self.running.values() for p in (w, *rs)]
+        write_json_atomic(self.out / PIDS, [p.pid for p in self.procs])
 
     def _restart_crashed(self, lane: int) -> None:
         """--restart-dead: start again, from its state file, every robot process that crashed."""
         world, robots = self.running[lane]
         run = self.current_run[lane]
-        ids = [i for i in range(self.cfg.run.robots) if i not in self.remote_ids]
         for k, p in enumerate(robots):
             if p.poll() is not None and p.returncode != 0 and world.poll() is None:
-                resume = self.state_path(run, ids[k]).exists()
-                robots[k] = self._spawn_robot(lane, run, ids[k], resume=resume)
+                resume = self.state_path(run, p.robot_id).exists()
+                robots[k] = self._spawn_robot(lane, run, p.robot_id, resume=resume)
                 self.restarts += 1
         with self._lock:
             self._refresh_procs()
 
     def wait_run(self, lane: int = 0) -> int:
-        """Wait for the lane's world to finish, then for its robots to leave; the world's exit code."""
+        """Wait for the lane's world to finish, then for its robots to leave; the world's exit code.
+
+        With ``restart_dead``, a world killed by a signal is started again from its checkpoint
+        (its robots are stopped and started from theirs)."""
         world, robots = self.running[lane]
         while True:
             try:
                 rc = world.wait(0.2)
+                if rc < 0 and self.restart_dead and not self.finished:
+                    stop_all(robots, grace_s=2.0)
+                    self.world_restarts += 1
+                    self.start_run(self.current_run[lane], lane, resume=True)
+                    world, robots = self.running[lane]
+                    continue
                 break
             except subprocess.TimeoutExpired:
                 if self.restart_dead:
@@ -237,7 +303,10 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
     With ``secure`` (zenoh only), the embedded router authenticates every process and applies the
     access-control rules of deploy/security.py; the credentials are in ``out/secrets/``.
 
-    With ``resume``, runs that already finished in ``out`` (same configuration) are not redone.
+    With ``resume``, runs that already finished in ``out`` (same configuration) are not redone,
+    the others continue from their last checkpoint (or start again: a run is deterministic, so
+    either way its records equal an uninterrupted run's), and processes a killed launcher left
+    running for ``out`` are stopped first.
     """
     if secure and (cfg.run.transport != "zenoh" or connect):
         raise ValueError("--secure needs --transport zenoh and the embedded router (not --connect)")
@@ -248,6 +317,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         if (out / "config.toml").read_text() != cfg_text:
             raise ValueError(f"{out} holds runs of another configuration; cannot resume them")
         skip = finished_runs(out, cfg.run.runs)
+        reap_orphans(out)
     (out / "config.toml").write_text(cfg_text)
     t0 = time.perf_counter()
     runs = cfg.run.runs
@@ -258,7 +328,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         if cfg.run.transport == "inproc" and jobs > 1:
             text = to_toml(cfg)
             with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-                futures = [pool.submit(run_inproc_one, text, r, str(out)) for r in todo]
+                futures = [pool.submit(run_inproc_one, text, r, str(out), None, resume) for r in todo]
                 for f in as_completed(futures):
                     f.result()
                     if view is not None:
@@ -267,7 +337,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
             for r in todo:
                 if view is not None:
                     view.set_run(r)
-                run_inproc_one(to_toml(cfg), r, str(out), view)
+                run_inproc_one(to_toml(cfg), r, str(out), view, resume)
         else:
             lanes = max(1, min(jobs, len(todo)))
             colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes, remote_ids=remote_ids,
@@ -277,7 +347,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
                 for r in todo[lane::lanes]:
                     if view is not None and lanes == 1:
                         view.set_run(r)
-                    colony.start_run(r, lane)
+                    colony.start_run(r, lane, resume=resume)
                     if colony.wait_run(lane) != 0:
                         failed.append(r)
 
@@ -296,5 +366,6 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         summary["transport"] = cfg.run.transport
         summary["failed_runs"] = failed
         summary["restarts"] = colony.restarts if colony is not None else 0
+        summary["world_restarts"] = colony.world_restarts if colony is not None else 0
         write_json_atomic(out / "summary.json", summary)
     return summary

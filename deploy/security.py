@@ -6,11 +6,14 @@ Users: ``robot-K`` (one per robot), ``world`` and ``monitor``. Each has its own 
 rules below do not allow. The rules are built from ``services.keys`` only:
 
 robot-K   sends     put on robot/K/act and robot/K/status, liveliness token alive/robot/K,
-                    subscriptions to robot/K/sense and world/end, queries of world/config
-          receives  robot/K/sense, world/end, replies from world/config, and the declarations of
-                    subscribers to robot/*/act and robot/*/status (so its publishers send at all)
+                    subscriptions to robot/K/sense and world/end, queries of world/config, a
+                    liveliness subscriber on alive/world
+          receives  robot/K/sense, world/end, replies from world/config, the world's token, and
+                    the declarations of subscribers to robot/*/act and robot/*/status (so its
+                    publishers send at all)
 world     sends     put on robot/<every K>/sense, world/state, world/end; subscriptions to
-                    robot/*/act and robot/*/status; a liveliness subscriber on alive/robot/*
+                    robot/*/act and robot/*/status; a liveliness subscriber on alive/robot/*;
+                    its liveliness token alive/world
           receives  robot/*/act, robot/*/status, liveliness tokens alive/robot/*, and the
                     declarations of subscribers to what it may put
 monitor   sends     subscriptions to world/state and robot/*/status (no put, no token, no query)
@@ -53,6 +56,8 @@ def grants(colonies: list[str], robots: int) -> dict[str, list]:
             (I, (bus.LIVELINESS_TOKEN,), [keys.alive(c, k) for c in colonies]),
             (I, (bus.DECLARE_SUBSCRIBER,), [key for c in colonies for key in (keys.sense(c, k), keys.end(c))]),
             (E, (bus.PUT,), [key for c in colonies for key in (keys.sense(c, k), keys.end(c))]),
+            (I, (bus.DECLARE_LIVELINESS_SUBSCRIBER,), [keys.world_alive(c) for c in colonies]),
+            (E, (bus.LIVELINESS_TOKEN,), [keys.world_alive(c) for c in colonies]),
             (I, (bus.QUERY,), [keys.config(c) for c in colonies]),
             (E, (bus.REPLY,), [keys.config(c) for c in colonies]),
             (E, (bus.DECLARE_SUBSCRIBER,), [key for c in colonies for key in (keys.all_acts(c), keys.all_status(c))]),
@@ -67,6 +72,7 @@ def grants(colonies: list[str], robots: int) -> dict[str, list]:
         (E, (bus.PUT,), robot_records),
         (I, (bus.DECLARE_LIVELINESS_SUBSCRIBER,), [keys.all_alive(c) for c in colonies]),
         (E, (bus.LIVELINESS_TOKEN,), [keys.all_alive(c) for c in colonies]),
+        (I, (bus.LIVELINESS_TOKEN,), [keys.world_alive(c) for c in colonies]),
     ]
     watched = [key for c in colonies for key in (keys.state(c), keys.all_status(c))]
     out[MONITOR] = [

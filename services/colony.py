@@ -26,8 +26,16 @@ from .config import ColonyConfig
 class Transport(Protocol):
     """Moves senses to brains and commands back, for one tick."""
 
-    def exchange(self, tick: int, senses: dict[int, Sense]) -> dict[int, tuple[Command, GenerationRecord | None]]:
-        """Every live robot's reply to its sense of this tick (dead robots are left out)."""
+    def exchange(self, tick: int, senses: dict[int, Sense], checkpoint: bool = False,
+                 ) -> dict[int, tuple[Command, GenerationRecord | None]]:
+        """Every live robot's reply to its sense of this tick (dead robots are left out).
+
+        With ``checkpoint``, every robot saves its state as it was before this tick before it
+        answers (a reply means that robot's checkpoint is durable)."""
+
+    def checkpoint_brains(self) -> dict[int, bytes] | None:
+        """The brains saved at the last checkpoint tick, if this transport holds them (inproc);
+        None where robots keep their own checkpoint files (zenoh)."""
 
     def take_dead(self) -> list[int]:
         """Robots found dead since the last call."""
@@ -37,6 +45,17 @@ class Transport(Protocol):
 
     def counters(self) -> dict:
         """Transport counters for the summary (dropped messages by kind, deadlines missed...)."""
+
+
+@dataclass
+class CheckpointSink(Protocol):
+    """Where a run's checkpoints go (services.records.RunFiles writes them next to the records)."""
+
+    def mark(self) -> dict:
+        """Sizes of the run's record files now, so a resume can cut them back to this point."""
+
+    def commit(self, checkpoint: dict) -> None:
+        """Store ``checkpoint`` durably and atomically, replacing the previous one."""
 
 
 @dataclass
@@ -69,23 +88,40 @@ def run_colony(
     on_state: Callable[[dict], None] | None = None,
     should_stop: Callable[[], bool] = lambda: False,
     record_state: Callable[[dict], None] | None = None,
+    checkpoints: CheckpointSink | None = None,
+    resume: dict | None = None,
 ) -> ColonyResult:
     """Run one colony to the end: every live robot done ("done"), the simulated-time budget
-    ("budget"), the tick limit ("tick_limit"), or ``should_stop()`` ("stopped").
+    ("budget"), the tick limit ("tick_limit"), every robot dead ("all_dead"), or
+    ``should_stop()`` ("stopped").
 
     ``on_state`` gets a state snapshot at most ``run.state_hz`` times per wall second (for live
     views); ``record_state`` gets one every ``run.record_every`` ticks (deterministic, for replay).
+
+    Every ``run.checkpoint_every`` ticks the world is checkpointed and the run continues from the
+    restored copy (recipe A, whether or not a sink stores it); the robots save their state at
+    the same tick, and once all answered the checkpoint goes to ``checkpoints``. ``resume`` (a
+    stored checkpoint) continues from there: with the robots restored to the same tick and the
+    record files cut back to the checkpoint's marks, the records equal an uninterrupted run's.
     """
     record_every = cfg.run.record_every if record_state is not None else 0
-    world = World(cfg.world, cfg.run.robots, world_rng(cfg.run.seed, run))
-    finished: set[int] = set()
-    fitness: dict[int, list[float]] = {}
-    best: dict[int, float] = {}
+    ck_every = cfg.run.checkpoint_every
+    if resume is not None:
+        world = World.restore(resume["world"])
+        if world.cfg != cfg.world or resume.get("run") != run:
+            raise ValueError(f"the checkpoint belongs to another run or configuration (run {resume.get('run')})")
+        finished = set(resume["finished"])
+        fitness = {int(k): list(v) for k, v in resume["fitness"].items()}
+        best = {int(k): v for k, v in resume["best"].items()}
+        n = resume["records"]
+    else:
+        world = World(cfg.world, cfg.run.robots, world_rng(cfg.run.seed, run))
+        finished, fitness, best, n = set(), {}, {}, 0
+    resumed_at = world.tick if resume is not None else -1
     state_every = 1.0 / cfg.run.state_hz if cfg.run.state_hz > 0 else float("inf")
     t0 = time.perf_counter()
     next_state = t0
     end = "done"
-    n = 0
     while True:
         for rid in transport.take_dead():
             world.kill(rid)
@@ -93,6 +129,7 @@ def run_colony(
             world.revive(rid)
         active = world.alive - finished
         if not active:
+            end = "done" if world.alive else "all_dead"
             break
         if world.tick >= cfg.max_ticks:
             end = "budget" if cfg.run.sim_minutes and not cfg.run.max_ticks else "tick_limit"
@@ -100,10 +137,21 @@ def run_colony(
         if should_stop():
             end = "stopped"
             break
+        pending = None
+        if ck_every and world.tick % ck_every == 0 and 0 < world.tick != resumed_at:
+            blob = world.checkpoint()
+            world = World.restore(blob)  # recipe A: the run itself goes on from the restored copy
+            pending = {"run": run, "tick": world.tick, "world": blob, "finished": sorted(finished),
+                       "fitness": {k: list(v) for k, v in fitness.items()}, "best": dict(best), "records": n,
+                       **(checkpoints.mark() if checkpoints is not None else {})}
         senses = {i: s for i, s in world.senses().items() if i in active}
         if record_every and world.tick % record_every == 0:
             record_state(_state(world, run, t0, finished, transport))
-        replies = transport.exchange(world.tick, senses)
+        replies = transport.exchange(world.tick, senses, checkpoint=pending is not None)
+        if pending is not None and checkpoints is not None:
+            # robots that answered saved their state; one that died meanwhile is not resumed
+            checkpoints.commit(pending | {"active": sorted(r for r in active if r in replies),
+                                          "brains": transport.checkpoint_brains()})
         commands = {}
         for rid in sorted(replies):
             cmd, rec = replies[rid]
@@ -158,29 +206,31 @@ def run_into(
     on_state: Callable[[dict], None] | None = None,
     should_stop: Callable[[], bool] = lambda: False,
     extra: dict | None = None,
+    resume: dict | None = None,
 ) -> dict:
     """Run one colony into its run directory: generations.jsonl as it goes, states.msgpack when
-    ``run.record_every`` is set, and summary.json at the end; returns the summary."""
-    from pathlib import Path
+    ``run.record_every`` is set, checkpoint.msgpack every ``run.checkpoint_every`` ticks, and
+    summary.json at the end; returns the summary.
 
-    from .records import RecordWriter, StateRecorder, write_json_atomic
+    ``resume``: a checkpoint of this run directory (``records.read_checkpoint``) to continue from;
+    the record files are cut back to the sizes it marks, and the summary lists the resume ticks.
+    """
+    from .records import RunFiles, write_json_atomic
 
-    out_dir = Path(out_dir)
-    writer = RecordWriter(out_dir / "generations.jsonl")
-    recorder = StateRecorder(out_dir / "states.msgpack") if cfg.run.record_every else None
+    files = RunFiles(out_dir, states=bool(cfg.run.record_every), resume=resume)
 
     def write(rec: GenerationRecord) -> None:
-        writer.write(rec)
+        files.records.write(rec)
         if on_record is not None:
             on_record(rec)
 
     try:
         result = run_colony(cfg, run, transport, write, on_state=on_state, should_stop=should_stop,
-                            record_state=recorder.write if recorder else None)
+                            record_state=files.states.write if files.states else None,
+                            checkpoints=files if cfg.run.checkpoint_every else None, resume=resume)
     finally:
-        writer.close()
-        if recorder:
-            recorder.close()
-    summary = asdict(result) | {"transport_name": transport_name} | (extra or {})
-    write_json_atomic(out_dir / "summary.json", summary)
+        files.close()
+    summary = (asdict(result) | {"transport_name": transport_name, "resumed_at_ticks": files.resumes}
+               | (extra or {}))
+    write_json_atomic(files.dir / "summary.json", summary)
     return summary

@@ -45,6 +45,8 @@ class RunConfig:
     join_timeout_s: float = 60.0
     lease_ms: int = 1500
     max_ticks: int = 0
+    checkpoint_every: int = 0
+    orphan_timeout_s: float = 30.0
 
     def validate(self) -> None:
         if self.robots < 1:
@@ -67,6 +69,10 @@ class RunConfig:
             raise ConfigError(f"run.record_every must be >= 0, got {self.record_every}")
         if self.lease_ms < 200:
             raise ConfigError(f"run.lease_ms must be >= 200, got {self.lease_ms}")
+        if self.checkpoint_every < 0:
+            raise ConfigError(f"run.checkpoint_every must be >= 0, got {self.checkpoint_every}")
+        if not self.orphan_timeout_s > 0:
+            raise ConfigError(f"run.orphan_timeout_s must be > 0, got {self.orphan_timeout_s}")
         if self.max_ticks < 0:
             raise ConfigError(f"run.max_ticks must be >= 0, got {self.max_ticks}")
         try:

@@ -15,17 +15,28 @@ from .config import ColonyConfig
 class InprocTransport:
     """Calls each robot's Brain directly; records get this process's pid."""
 
-    def __init__(self, cfg: ColonyConfig, run: int):
-        self.brains = {i: Brain(i, cfg.brain, robot_rng(cfg.run.seed, run, i))
-                       for i in range(cfg.run.robots)}
+    def __init__(self, cfg: ColonyConfig, run: int, brains: dict[int, bytes] | None = None):
+        """``brains``: the snapshots of a checkpoint to start from (see ``checkpoint_brains``)."""
+        if brains is not None:
+            self.brains = {int(i): Brain.restore(b, int(i), cfg.brain) for i, b in brains.items()}
+        else:
+            self.brains = {i: Brain(i, cfg.brain, robot_rng(cfg.run.seed, run, i))
+                           for i in range(cfg.run.robots)}
         self.pid = os.getpid()
+        self._saved: dict[int, bytes] | None = None
 
-    def exchange(self, tick: int, senses: dict[int, Sense]) -> dict[int, tuple[Command, GenerationRecord | None]]:
+    def exchange(self, tick: int, senses: dict[int, Sense], checkpoint: bool = False,
+                 ) -> dict[int, tuple[Command, GenerationRecord | None]]:
+        if checkpoint:
+            self._saved = {i: b.snapshot() for i, b in self.brains.items()}
         out = {}
         for rid, sense in senses.items():
             cmd, rec = self.brains[rid].step(sense)
             out[rid] = (cmd, None if rec is None else replace(rec, pid=self.pid))
         return out
+
+    def checkpoint_brains(self) -> dict[int, bytes] | None:
+        return self._saved
 
     def take_dead(self) -> list[int]:
         return []

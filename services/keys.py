@@ -8,6 +8,7 @@ Per robot K (only robot K publishes its act/status/liveliness; only the world pu
 World:
     pega/<c>/world/state         world -> anyone, throttled (~30 Hz wall time): poses, phases, rate
     pega/<c>/world/end           world -> everyone, once: the run is over
+    pega/<c>/alive/world         the world's liveliness token: robots leave when it is gone too long
 Launcher:
     pega/<c>/world/config        queryable: the colony's configuration and current run, for robot
                                  processes started on other hosts (`pega robots`)
@@ -51,6 +52,10 @@ def all_status(colony: str) -> str:
 
 def all_alive(colony: str) -> str:
     return f"{_base(colony)}/alive/robot/*"
+
+
+def world_alive(colony: str) -> str:
+    return f"{_base(colony)}/alive/world"
 
 
 def state(colony: str) -> str:

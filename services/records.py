@@ -10,7 +10,8 @@ from pega_core.interface import GenerationRecord
 
 from .wire import record_to_dict
 
-WALL_FIELDS = ("pid",)
+WALL_FIELDS = ("pid",)  # of a record: differ between equal runs
+WALL_STATE_FIELDS = ("tps", "counters")  # of a recorded state: likewise
 
 
 def run_dir(out: Path, run: int) -> Path:
@@ -18,18 +19,36 @@ def run_dir(out: Path, run: int) -> Path:
     return Path(out) / "runs" / f"{run:03d}"
 
 
-class RecordWriter:
-    """Appends generation records as JSON lines, flushing each, so a crash loses at most one line."""
+def _open_for_append(path: Path, keep_bytes: int | None):
+    """A new file, or (``keep_bytes`` given) the existing one cut back to that many bytes."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if keep_bytes is None:
+        return open(path, "wb")
+    if not path.exists() or path.stat().st_size < keep_bytes:
+        raise ValueError(f"{path} is shorter than its checkpoint says ({keep_bytes} bytes); cannot resume")
+    f = open(path, "r+b")
+    f.truncate(keep_bytes)
+    f.seek(keep_bytes)
+    return f
 
-    def __init__(self, path: Path):
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(path, "w", encoding="utf-8")
+
+class RecordWriter:
+    """Appends generation records as JSON lines, flushing each, so a crash loses at most one line.
+
+    ``keep_bytes``: continue an existing file from that size (a resume) instead of a new one."""
+
+    def __init__(self, path: Path, keep_bytes: int | None = None):
+        self._f = _open_for_append(path, keep_bytes)
         self.count = 0
 
     def write(self, record: GenerationRecord) -> None:
-        self._f.write(json.dumps(record_to_dict(record)) + "\n")
+        self._f.write((json.dumps(record_to_dict(record)) + "\n").encode())
         self._f.flush()
         self.count += 1
+
+    def tell(self) -> int:
+        return self._f.tell()
 
     def close(self) -> None:
         self._f.close()
@@ -38,12 +57,11 @@ class RecordWriter:
 class StateRecorder:
     """Appends state snapshots to a msgpack stream (``states.msgpack``), flushing each."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, keep_bytes: int | None = None):
         import msgpack
 
         self._packer = msgpack.Packer(use_bin_type=True)
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(path, "wb")
+        self._f = _open_for_append(path, keep_bytes)
         self.count = 0
 
     def write(self, snapshot: dict) -> None:
@@ -51,12 +69,91 @@ class StateRecorder:
         self._f.flush()
         self.count += 1
 
+    def tell(self) -> int:
+        return self._f.tell()
+
     def close(self) -> None:
         self._f.close()
 
 
-def read_states(path: Path) -> list[dict]:
-    """Every snapshot of a states.msgpack recording (a torn last one is ignored)."""
+CHECKPOINT = "checkpoint.msgpack"
+CHECKPOINT_VERSION = 1
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` durably: temporary file, fsync, rename."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def read_checkpoint(run_directory: Path) -> dict | None:
+    """The run directory's last committed checkpoint, or None if it has none.
+
+    ValueError if the file exists but is not a checkpoint of this version."""
+    import msgpack
+
+    path = Path(run_directory) / CHECKPOINT
+    if not path.exists():
+        return None
+    try:
+        ck = msgpack.unpackb(path.read_bytes(), raw=False, strict_map_key=False)
+    except Exception as exc:
+        raise ValueError(f"{path}: unreadable checkpoint ({exc})") from None
+    if not isinstance(ck, dict) or ck.get("version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{path}: not a version-{CHECKPOINT_VERSION} checkpoint")
+    return ck
+
+
+def robot_checkpoint_path(state_path: Path, tick: int) -> Path:
+    """Where a robot whose state file is ``state_path`` saves its checkpoint of tick ``tick``."""
+    state_path = Path(state_path)
+    return state_path.with_name(f"{state_path.stem}.ck-{tick:010d}{state_path.suffix}")
+
+
+def robot_checkpoints(state_path: Path) -> list[Path]:
+    """A robot's checkpoint files, oldest first."""
+    state_path = Path(state_path)
+    return sorted(state_path.parent.glob(f"{state_path.stem}.ck-*{state_path.suffix}"))
+
+
+class RunFiles:
+    """One run directory's files as the colony loop writes them, and its checkpoint sink.
+
+    ``resume``: the checkpoint to continue from; the record files are cut back to its marks."""
+
+    def __init__(self, directory: Path, states: bool, resume: dict | None = None):
+        self.dir = Path(directory)
+        marks = resume or {}
+        self.records = RecordWriter(self.dir / "generations.jsonl", marks.get("records_bytes"))
+        self.states = (StateRecorder(self.dir / "states.msgpack", marks.get("states_bytes"))
+                       if states else None)
+        self.resumes: list[int] = [*marks.get("resumes", []), *([resume["tick"]] if resume else [])]
+
+    def mark(self) -> dict:
+        return {"records_bytes": self.records.tell(),
+                "states_bytes": self.states.tell() if self.states else None}
+
+    def commit(self, checkpoint: dict) -> None:
+        import msgpack
+
+        data = msgpack.packb(checkpoint | {"version": CHECKPOINT_VERSION, "resumes": self.resumes},
+                             use_bin_type=True)
+        write_bytes_atomic(self.dir / CHECKPOINT, data)
+
+    def close(self) -> None:
+        self.records.close()
+        if self.states:
+            self.states.close()
+
+
+def read_states(path: Path, wall: bool = True) -> list[dict]:
+    """Every snapshot of a states.msgpack recording (a torn last one is ignored); without the
+    wall-clock fields (``WALL_STATE_FIELDS``) unless ``wall``."""
     import msgpack
 
     out = []
@@ -67,6 +164,8 @@ def read_states(path: Path) -> list[dict]:
                 out.append(obj)
         except (msgpack.ExtraData, ValueError, msgpack.UnpackException):
             pass
+    if not wall:
+        out = [{k: v for k, v in s.items() if k not in WALL_STATE_FIELDS} for s in out]
     return out
 
 

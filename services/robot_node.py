@@ -2,8 +2,13 @@
 
 Subscribes to its own sense key; for each valid sense calls ``Brain.step`` and publishes the
 command on its act key (with the generation record, if one ended) and the record on its status
-key. Declares its liveliness token once ready. Exits when the world publishes ``end``, or on
-SIGTERM / SIGINT. Bad sense messages are dropped and counted, never fatal.
+key. Declares its liveliness token once ready. Exits when the world publishes ``end``, on
+SIGTERM / SIGINT, or (exit code 3) when the world's liveliness token has been gone for
+``run.orphan_timeout_s`` (its world or router died; a short partition is survived). Bad sense
+messages are dropped and counted, never fatal.
+
+On a checkpoint tick (``ck`` in the sense) it saves its brain, as it was before the tick, to
+``<state>.ck-<tick>`` before answering; ``--from-checkpoint TICK`` starts from that file.
 """
 
 from __future__ import annotations
@@ -13,14 +18,18 @@ import os
 import signal
 import sys
 import threading
+import time
 from dataclasses import replace
 from pathlib import Path
+
+import zenoh
 
 from pega_core.brain import Brain
 from pega_core.seeds import robot_rng
 
 from . import bus, keys, wire
 from .node_args import load_node, node_parser
+from .records import robot_checkpoint_path, robot_checkpoints, write_bytes_atomic
 from .zenoh_transport import DropCounter
 
 log = logging.getLogger("pega.robot")
@@ -38,18 +47,20 @@ class RobotNode:
         self.last_tick = -1
         self.lock = threading.Lock()
         self.done = threading.Event()
+        self.world_gone_since: float | None = time.monotonic()  # not seen yet
         self.act_pub = session.declare_publisher(keys.act(colony, robot), congestion_control=bus.BLOCK)
         self.status_pub = session.declare_publisher(keys.status(colony, robot), congestion_control=bus.BLOCK)
         self.subs = [
             session.declare_subscriber(keys.sense(colony, robot), self.on_sense),
             session.declare_subscriber(keys.end(colony), self.on_end),
+            session.liveliness().declare_subscriber(keys.world_alive(colony), self.on_world, history=True),
         ]
         self.token = session.liveliness().declare_token(keys.alive(colony, robot))
 
     def on_sense(self, sample) -> None:
         try:
             try:
-                sense = wire.decode_sense(sample.payload.to_bytes())
+                sense, checkpoint = wire.decode_sense_flagged(sample.payload.to_bytes())
             except wire.BadMessage as exc:
                 self.drops.drop(exc.kind, exc.detail)
                 return
@@ -58,6 +69,8 @@ class RobotNode:
                     self.drops.drop("stale_tick", f"tick {sense.tick} after {self.last_tick}")
                     return
                 self.last_tick = sense.tick
+                if checkpoint and self.state_path is not None:
+                    save_checkpoint(self.state_path, sense.tick, self.brain)
                 cmd, rec = self.brain.step(sense)
                 if rec is not None:
                     rec = replace(rec, pid=self.pid, run=self.run)
@@ -77,6 +90,14 @@ class RobotNode:
             return
         self.done.set()
 
+    def on_world(self, sample) -> None:
+        self.world_gone_since = None if sample.kind == zenoh.SampleKind.PUT else time.monotonic()
+
+    def orphaned(self, timeout_s: float) -> bool:
+        """Has the world's token been gone (or never seen) for ``timeout_s``?"""
+        since = self.world_gone_since
+        return since is not None and time.monotonic() - since >= timeout_s
+
     def close(self) -> None:
         self.token.undeclare()
         for s in self.subs:
@@ -85,12 +106,15 @@ class RobotNode:
 
 def save_state(path: Path, brain: Brain) -> None:
     """The robot's non-volatile memory: written atomically (temporary file, fsync, rename)."""
-    tmp = path.with_suffix(".tmp")
-    with open(tmp, "wb") as f:
-        f.write(brain.snapshot())
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    write_bytes_atomic(path, brain.snapshot())
+
+
+def save_checkpoint(state_path: Path, tick: int, brain: Brain, keep: int = 2) -> None:
+    """Save the brain as the checkpoint of ``tick``; keep only the ``keep`` newest (the world may
+    not have committed the newest yet when it is killed)."""
+    write_bytes_atomic(robot_checkpoint_path(state_path, tick), brain.snapshot())
+    for old in robot_checkpoints(state_path)[:-keep]:
+        old.unlink(missing_ok=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,22 +122,32 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--id", type=int, required=True, help="robot id, 0..robots-1")
     p.add_argument("--state", type=Path, help="the robot's state file, rewritten at every generation end")
     p.add_argument("--resume", action="store_true", help="start from the state file instead of a new string")
+    p.add_argument("--from-checkpoint", type=int, metavar="TICK",
+                   help="start from the checkpoint of tick TICK saved beside the state file (a world resume)")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format=f"%(asctime)s robot {args.id}: %(message)s")
     cfg, colony = load_node(args, "pega robot")
     if not 0 <= args.id < cfg.run.robots:
         print(f"pega robot: --id must be in 0..{cfg.run.robots - 1}, got {args.id}", file=sys.stderr)
         return 2
-    if args.resume and not (args.state and args.state.exists()):
-        print(f"pega robot: --resume needs an existing --state file, got {args.state}", file=sys.stderr)
+    source = None
+    if args.from_checkpoint is not None:
+        source = robot_checkpoint_path(args.state, args.from_checkpoint) if args.state else None
+        what = "--from-checkpoint needs --state and the checkpoint file beside it"
+    elif args.resume:
+        source, what = args.state, "--resume needs an existing --state file"
+    if (args.resume or args.from_checkpoint is not None) and not (source and source.exists()):
+        print(f"pega robot: {what}, got {source}", file=sys.stderr)
         return 2
-    if args.resume:
+    if source is not None:
         try:
-            brain = Brain.restore(args.state.read_bytes(), args.id, cfg.brain)
+            brain = Brain.restore(source.read_bytes(), args.id, cfg.brain)
         except ValueError as exc:
-            print(f"pega robot: {args.state}: {exc}", file=sys.stderr)
+            print(f"pega robot: {source}: {exc}", file=sys.stderr)
             return 2
-        log.warning("resumed from %s at generation %d", args.state, brain.generation)
+        log.warning("resumed from %s at generation %d", source, brain.generation)
+        if source != args.state:
+            save_state(args.state, brain)  # its memory is that of the checkpoint from now on
     else:
         brain = Brain(args.id, cfg.brain, robot_rng(cfg.run.seed, args.run, args.id))
     if args.state:
@@ -122,9 +156,13 @@ def main(argv: list[str] | None = None) -> int:
         node = RobotNode(session, colony, args.id, args.run, brain, args.state)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: node.done.set())
-        node.done.wait()
+        orphan = cfg.run.orphan_timeout_s
+        while not node.done.wait(min(1.0, orphan / 4)):
+            if node.orphaned(orphan):
+                log.warning("the world has been gone for %.0f s; leaving", orphan)
+                break
         node.close()
-    return 0
+    return 0 if node.done.is_set() else 3
 
 
 if __name__ == "__main__":

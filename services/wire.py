@@ -51,10 +51,14 @@ def _pack(obj: dict) -> bytes:
 
 
 # -- sense: world -> robot ---------------------------------------------------------------------
-def encode_sense(s: Sense) -> bytes:
-    """{t: tick, ir: [l, r], li: quadrant 0-3, bu: bumper, be: [l, r], rx: [bytes...], tb: tx busy}."""
-    return _pack({"t": s.tick, "ir": [s.ir_left, s.ir_right], "li": s.light, "bu": s.bumper,
-                  "be": [s.beacon_left, s.beacon_right], "rx": list(s.rx), "tb": s.tx_busy})
+def encode_sense(s: Sense, checkpoint: bool = False) -> bytes:
+    """{t: tick, ir: [l, r], li: quadrant 0-3, bu: bumper, be: [l, r], rx: [bytes...], tb: tx busy,
+    ck: true only on a checkpoint tick (the robot saves its state before stepping; absent = false)}."""
+    obj = {"t": s.tick, "ir": [s.ir_left, s.ir_right], "li": s.light, "bu": s.bumper,
+           "be": [s.beacon_left, s.beacon_right], "rx": list(s.rx), "tb": s.tx_busy}
+    if checkpoint:
+        obj["ck"] = True
+    return _pack(obj)
 
 
 def _bool_pair(obj: dict, key: str) -> tuple[bool, bool]:
@@ -65,7 +69,15 @@ def _bool_pair(obj: dict, key: str) -> tuple[bool, bool]:
 
 
 def decode_sense(raw: bytes) -> Sense:
+    return decode_sense_flagged(raw)[0]
+
+
+def decode_sense_flagged(raw: bytes) -> tuple[Sense, bool]:
+    """(sense, is this a checkpoint tick?)."""
     obj = _unpack(raw)
+    checkpoint = obj.get("ck", False)
+    if type(checkpoint) is not bool:
+        raise BadMessage("bad_field", f"ck={checkpoint!r}")
     tick = _field(obj, "t", int)
     ir, be = _bool_pair(obj, "ir"), _bool_pair(obj, "be")
     light = _field(obj, "li", int)
@@ -75,7 +87,7 @@ def decode_sense(raw: bytes) -> Sense:
     if len(rx) > MAX_FRAMES or any(type(f) is not bytes or len(f) > MAX_FRAME for f in rx):
         raise BadMessage("bad_field", "rx")
     return Sense(tick, ir[0], ir[1], light, _field(obj, "bu", bool), be[0], be[1], tuple(rx),
-                 _field(obj, "tb", bool))
+                 _field(obj, "tb", bool)), checkpoint
 
 
 # -- act: robot -> world -----------------------------------------------------------------------

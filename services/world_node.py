@@ -1,7 +1,10 @@
 """The world process: runs the colony loop with the Zenoh transport and writes the run's records.
 
-Waits until every robot's liveliness token is seen, runs the colony to its end, writes
-``<run dir>/generations.jsonl`` and ``summary.json``, publishes ``world/end`` and exits.
+Declares its own liveliness token, waits until every robot's token is seen, runs the colony to
+its end, writes ``<run dir>/generations.jsonl`` and ``summary.json`` (and ``checkpoint.msgpack``
+every ``run.checkpoint_every`` ticks), publishes ``world/end`` and exits. With ``--resume`` it
+continues from the run directory's checkpoint, waiting only for the robots that were active then
+(started with ``pega robot --from-checkpoint TICK``).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from pega_core.tasks import get_task
 from . import bus, keys, wire
 from .colony import run_into
 from .node_args import load_node, node_parser
+from .records import read_checkpoint
 from .zenoh_transport import ZenohTransport
 
 log = logging.getLogger("pega.world")
@@ -25,9 +29,21 @@ log = logging.getLogger("pega.world")
 def main(argv: list[str] | None = None) -> int:
     p = node_parser("pega world", "Run the world process of a colony.")
     p.add_argument("--out", required=True, help="run directory for generations.jsonl and summary.json")
+    p.add_argument("--resume", action="store_true", help="continue from the run directory's checkpoint")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s world: %(message)s")
     cfg, colony = load_node(args, "pega world")
+    resume = None
+    if args.resume:
+        try:
+            resume = read_checkpoint(Path(args.out))
+        except ValueError as exc:
+            print(f"pega world: {exc}", file=sys.stderr)
+            return 2
+        if resume is None:
+            print(f"pega world: --resume: no checkpoint in {args.out}", file=sys.stderr)
+            return 2
+        log.warning("resuming from the checkpoint of tick %d", resume["tick"])
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
@@ -36,16 +52,22 @@ def main(argv: list[str] | None = None) -> int:
         transport = ZenohTransport(session, colony, cfg.run.robots, get_task(cfg.run.task).layout.n_bits)
         state_pub = session.declare_publisher(keys.state(colony), congestion_control=bus.DROP)
         end_pub = session.declare_publisher(keys.end(colony), congestion_control=bus.BLOCK)
-        joined = transport.wait_joined(cfg.run.join_timeout_s)
-        if joined != transport.expected:
-            log.warning("robots %s never joined; running without them",
-                        sorted(transport.expected - joined))
-            transport.give_up_on(transport.expected - joined)
-        summary = run_into(cfg, args.run, transport, out, "zenoh",
-                           on_state=lambda snap: state_pub.put(wire.encode_state(snap)),
-                           should_stop=stop.is_set,
-                           extra={"never_joined": sorted(transport.expected - joined)})
+        token = session.liveliness().declare_token(keys.world_alive(colony))
+        wanted = transport.expected if resume is None else set(resume["active"])
+        joined = transport.wait_joined(cfg.run.join_timeout_s, wanted)
+        if not wanted <= joined:
+            log.warning("robots %s never joined; running without them", sorted(wanted - joined))
+            transport.give_up_on(wanted - joined)
+        try:
+            summary = run_into(cfg, args.run, transport, out, "zenoh",
+                               on_state=lambda snap: state_pub.put(wire.encode_state(snap)),
+                               should_stop=stop.is_set, resume=resume,
+                               extra={"never_joined": sorted(wanted - joined)})
+        except ValueError as exc:  # a checkpoint that does not fit this run
+            print(f"pega world: {exc}", file=sys.stderr)
+            return 2
         end_pub.put(wire.encode_end(args.run, summary["end"]))
+        token.undeclare()
         transport.close()
         state_pub.undeclare()
         end_pub.undeclare()

@@ -115,25 +115,31 @@ class ZenohTransport:
             self.drops.drop("internal", repr(exc))
 
     # -- the world's side -----------------------------------------------------------------------
-    def wait_joined(self, timeout_s: float) -> set[int]:
-        """Block until every expected robot declared its token, or the timeout; the joined set."""
+    def checkpoint_brains(self) -> None:
+        return None  # every robot process keeps its own checkpoint file
+
+    def wait_joined(self, timeout_s: float, among: set[int] | None = None) -> set[int]:
+        """Block until every expected robot (or every one of ``among``) declared its token, or
+        the timeout; the joined set."""
+        want = self.expected if among is None else set(among)
         deadline = time.monotonic() + timeout_s
         with self.cond:
-            while self.joined != self.expected:
+            while not want <= self.joined:
                 left = deadline - time.monotonic()
                 if left <= 0:
                     break
                 self.cond.wait(left)
             return set(self.joined)
 
-    def exchange(self, tick: int, senses: dict[int, Sense]) -> dict[int, tuple[Command, GenerationRecord | None]]:
+    def exchange(self, tick: int, senses: dict[int, Sense], checkpoint: bool = False,
+                 ) -> dict[int, tuple[Command, GenerationRecord | None]]:
         with self.cond:
             self.tick = tick
             self.replies = {}
             self.waiting = {rid for rid in senses if rid in self.alive}
             targets = set(self.waiting)
         for rid in sorted(targets):
-            self.pubs[rid].put(wire.encode_sense(senses[rid]))
+            self.pubs[rid].put(wire.encode_sense(senses[rid], checkpoint))
         with self.cond:
             while True:
                 self.waiting &= self.alive

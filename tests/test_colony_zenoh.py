@@ -110,11 +110,8 @@ def test_recorded_states_are_the_same_on_both_transports(tmp_path):
     launch(cfg.with_run(transport="inproc"), tmp_path / "i")
     launch(cfg.with_run(transport="zenoh"), tmp_path / "z")
 
-    def strip(states):
-        return [{k: v for k, v in s.items() if k not in ("tps", "counters")} for s in states]
-
-    a = strip(read_states(tmp_path / "i" / "runs" / "000" / "states.msgpack"))
-    b = strip(read_states(tmp_path / "z" / "runs" / "000" / "states.msgpack"))
+    a = read_states(tmp_path / "i" / "runs" / "000" / "states.msgpack", wall=False)
+    b = read_states(tmp_path / "z" / "runs" / "000" / "states.msgpack", wall=False)
     assert len(a) > 10 and a == b
     assert all(s["tick"] % 25 == 0 for s in a)
     assert {len(r) for s in a for r in s["robots"]} == {9}

@@ -44,6 +44,7 @@ Assumption of both paths: bodies are only moved by the physics or, by hand, foll
 from __future__ import annotations
 
 import math
+import pickle
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,6 +188,38 @@ class World:
         self._ir_filters = [pymunk.ShapeFilter(group=i + 1, mask=SEEN_BY_IR) for i in self.robot_ids]
         self._init_fast_path()
 
+    # -- checkpoints (RELIABILITY-NOTES recipe A) -----------------------------------------------
+    _TRANSIENT = ("_pose_buf", "_motor_buf", "_motor", "_box_tree", "_geo", "_contact_P",
+                  "_id_order", "_ids_sorted")
+
+    def checkpoint(self) -> bytes:
+        """The whole simulation (space, bodies, channel, generator, counters, tick) as one pickle.
+
+        Contract (recipe A): ``World.restore(checkpoint())`` is not the same world as this one
+        (pymunk rebuilds its broadphase and drops private solver state), so a run that checkpoints
+        must itself continue from the restored copy; then every later restore of the same bytes
+        continues exactly as the run did.
+        """
+        return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def restore(data: bytes) -> "World":
+        """The world a ``checkpoint`` holds; ValueError if the bytes are not one."""
+        try:
+            world = pickle.loads(data)
+        except Exception as exc:
+            raise ValueError(f"unreadable world checkpoint: {exc}") from None
+        if not isinstance(world, World):
+            raise ValueError("not a world checkpoint")
+        return world
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k not in self._TRANSIENT}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._init_buffers()
+
     def _build_static(self) -> None:
         cfg, sb = self.cfg, self.space.static_body
         w, h = cfg.arena_w, cfg.arena_h
@@ -297,9 +330,6 @@ class World:
     def _init_fast_path(self) -> None:
         cfg = self.cfg
         n = len(self.bodies)
-        ids = np.array([b.id for b in self.bodies], dtype=np.uintp)
-        self._id_order = np.argsort(ids, kind="stable")
-        self._ids_sorted = ids[self._id_order]
         lay = pmb.get_body_layout(_POSE)
         self._pose_stride = lay.float_stride
         self._pose_ang = lay[pmb.BodyFields.ANGLE][0]
@@ -308,15 +338,11 @@ class World:
         self._motor_stride = mlay.float_stride
         self._motor_vel = mlay[pmb.BodyFields.VELOCITY][0]
         self._motor_ang = mlay[pmb.BodyFields.ANGULAR_VELOCITY][0]
-        self._pose_buf = pmb.Buffer()
-        self._motor_buf = pmb.Buffer()
-        self._motor = np.zeros(0)
         r = cfg.robot_radius
         self._ir_len = r + cfg.ir_threshold  # a ray triggers when it meets something this near the centre
         self._rel = np.array(self._ir_rays[0] + self._ir_rays[1])
         boxes = np.array([[b.x, b.y, b.half] for b in self.layout.boxes], dtype=float).reshape(-1, 3)
         self._boxes = boxes
-        self._box_tree = cKDTree(boxes[:, :2]) if len(boxes) else None
         box_r = float(boxes[:, 2].max()) * math.sqrt(2) if len(boxes) else 0.0
         far = max(cfg.beacon_range, cfg.link_range, self._ir_len)
         self._reach = max(far, self._ir_len + r, 2 * r) + r + _PAD
@@ -329,11 +355,23 @@ class World:
                                      [-wr, w + wr, h - wr, h + wr], [-wr, wr, -wr, h + wr]], dtype=float)
         self._wall_seg = np.array([[0, 0, w, 0], [w, 0, w, h], [w, h, 0, h], [0, h, 0, 0]], dtype=float)
         self.scalar_max = SCALAR_MAX  # tests set 0 (always vectorised) or a big number (never)
-        self._geo: _Geometry | None = None
-        self._contact_P: np.ndarray | None = None  # positions the arbiters describe (end of last step)
         self.fast_stats = {"ir_exact": 0, "beacon_exact": 0, "los_exact": 0, "link_exact": 0,
                            "light_exact": 0, "bumper_exact": 0}
         assert n == len(self.robot_ids)
+        self._init_buffers()
+
+    def _init_buffers(self) -> None:
+        """What the fast path derives from the live objects (rebuilt after a restore: body ids are
+        addresses, buffers and trees do not pickle, a restored space has no arbiters yet)."""
+        ids = np.array([b.id for b in self.bodies], dtype=np.uintp)
+        self._id_order = np.argsort(ids, kind="stable")
+        self._ids_sorted = ids[self._id_order]
+        self._pose_buf = pmb.Buffer()
+        self._motor_buf = pmb.Buffer()
+        self._motor = np.zeros(0)
+        self._box_tree = cKDTree(self._boxes[:, :2]) if len(self._boxes) else None
+        self._geo: _Geometry | None = None
+        self._contact_P: np.ndarray | None = None  # positions the arbiters describe (end of last step)
 
     def _read_poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (N, 2) and raw angles (N,) of every robot body, by robot id, and the robot id
