@@ -45,6 +45,7 @@ class Brain:
         self.best: np.ndarray | None = None
         self.best_fitness = -1.0
         self.generation = 0
+        self.last_record: GenerationRecord | None = None  # the newest record, kept in every snapshot
         self.phase = Phase.EVALUATE
         self.meter = Meter()
         self.ctx = Context(rng)
@@ -284,6 +285,7 @@ class Brain:
             event=event, seek_s=self.meter.seek_s, retransmits=self.stats.retransmits,
             frames_bad=self.stats.frames_bad,
         )
+        self.last_record = record
         self.generation += 1
         self.current, self.choices = new, self.layout.decode(new)
         self.meter, self.fitness = Meter(), None

@@ -70,6 +70,7 @@ class ColonyResult:
     wall_s: float
     ticks_per_s: float
     records: int
+    duplicate_records_dropped: int
     end: str
     first5_mean: float | None
     last5_mean: float | None
@@ -118,6 +119,7 @@ def run_colony(
         world = World(cfg.world, cfg.run.robots, world_rng(cfg.run.seed, run))
         finished, fitness, best, n = set(), {}, {}, 0
     resumed_at = world.tick if resume is not None else -1
+    duplicates = 0
     state_every = 1.0 / cfg.run.state_hz if cfg.run.state_hz > 0 else float("inf")
     t0 = time.perf_counter()
     next_state = t0
@@ -156,6 +158,9 @@ def run_colony(
         for rid in sorted(replies):
             cmd, rec = replies[rid]
             commands[rid] = cmd
+            if rec is not None and rec.generation < len(fitness.get(rid, ())):
+                duplicates += 1  # a restarted robot sent again a record the world already has
+                rec = None
             if rec is not None:
                 rec = replace(rec, run=run)
                 write(rec)
@@ -177,7 +182,8 @@ def run_colony(
     return ColonyResult(
         run=run, robots=cfg.run.robots, generations=cfg.run.generations, ticks=world.tick,
         t_sim=round(world.tick * cfg.run.tick_s, 6), wall_s=round(wall, 3),
-        ticks_per_s=round(world.tick / wall, 1) if wall > 0 else 0.0, records=n, end=end,
+        ticks_per_s=round(world.tick / wall, 1) if wall > 0 else 0.0, records=n,
+        duplicate_records_dropped=duplicates, end=end,
         first5_mean=float(np.mean(first5)) if first5 else None,
         last5_mean=float(np.mean(last5)) if last5 else None,
         final_best_mean=float(np.mean(list(best.values()))) if best else None,

@@ -19,6 +19,7 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from dataclasses import replace
 from pathlib import Path
 
@@ -39,9 +40,13 @@ class RobotNode:
     """The sense -> brain -> act adapter of one robot (Zenoh callbacks call ``on_sense``)."""
 
     def __init__(self, session, colony: str, robot: int, run: int, brain: Brain,
-                 state_path: Path | None = None):
+                 state_path: Path | None = None, resend_last: bool = False):
+        """``resend_last``: a restarted robot sends its newest record again with its first act (it
+        may have died between saving its state and sending it; the world drops it if it has it)."""
         self.robot, self.run, self.brain = robot, run, brain
         self.state_path = state_path
+        last = getattr(brain, "last_record", None)
+        self.outbox: deque = deque([last] if resend_last and last is not None else [])  # one per act
         self.pid = os.getpid()
         self.drops = DropCounter(log)
         self.last_tick = -1
@@ -73,9 +78,10 @@ class RobotNode:
                     save_checkpoint(self.state_path, sense.tick, self.brain)
                 cmd, rec = self.brain.step(sense)
                 if rec is not None:
-                    rec = replace(rec, pid=self.pid, run=self.run)
-                if rec is not None and self.state_path is not None:
-                    save_state(self.state_path, self.brain)  # before anyone learns of the record
+                    if self.state_path is not None:
+                        save_state(self.state_path, self.brain)  # before anyone learns of the record
+                    self.outbox.append(rec)
+                rec = replace(self.outbox.popleft(), pid=self.pid, run=self.run) if self.outbox else None
                 self.act_pub.put(wire.encode_act(self.robot, sense.tick, cmd, rec))
                 if rec is not None:
                     self.status_pub.put(wire.encode_status(rec))
@@ -153,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.state:
         args.state.parent.mkdir(parents=True, exist_ok=True)
     with bus.open_client(args.connect, lease_ms=cfg.run.lease_ms, credentials=args.credentials) as session:
-        node = RobotNode(session, colony, args.id, args.run, brain, args.state)
+        node = RobotNode(session, colony, args.id, args.run, brain, args.state, resend_last=args.resume)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: node.done.set())
         orphan = cfg.run.orphan_timeout_s

@@ -10,7 +10,7 @@ from services.records import read_records
 
 from services.config import from_dict
 
-from .conftest import StateTap, fast_config, zenoh_colony
+from .conftest import StateTap, fast_config, records, zenoh_colony
 
 
 def _generations(recs, robot):
@@ -38,8 +38,9 @@ def test_a_crashed_robot_restarts_from_its_state_file_and_rejoins(tmp_path, reap
                       key=lambda r: r["generation"])
     before = [r for r in recs if r["robot"] == 1 and r["generation"] == first_after["generation"] - 1][0]
     assert first_after["best_fitness"] >= before["best_fitness"], "the best string survived the crash"
-    counters = json.loads((tmp_path / "runs" / "000" / "summary.json").read_text())["transport"]
-    assert counters["deaths"] == 1 and counters["rejoins"] == 1
+    summary = json.loads((tmp_path / "runs" / "000" / "summary.json").read_text())
+    assert summary["transport"]["deaths"] == 1 and summary["transport"]["rejoins"] == 1
+    assert summary["duplicate_records_dropped"] == 1, "the restarted robot resent its last record once"
 
 
 def test_a_frozen_robot_is_dropped_and_rejoins_when_it_continues(tmp_path, reaper):
@@ -65,3 +66,86 @@ def test_a_frozen_robot_is_dropped_and_rejoins_when_it_continues(tmp_path, reape
     assert _generations(recs, 0) == [0, 1, 2, 3]
     counters = json.loads((tmp_path / "runs" / "000" / "summary.json").read_text())["transport"]
     assert counters["deaths"] >= 1 and counters["rejoins"] >= 1
+
+
+class _FakeBus:
+    """Just enough of a zenoh.Session for a RobotNode: publishers record what they are given."""
+
+    def __init__(self):
+        self.puts: dict[str, list[bytes]] = {}
+
+    def declare_publisher(self, key, **_):
+        sent = self.puts.setdefault(key, [])
+        return type("Pub", (), {"put": lambda _self, data: sent.append(data)})()
+
+    def declare_subscriber(self, key, callback, **_):
+        return type("Sub", (), {"undeclare": lambda _self: None})()
+
+    def liveliness(self):
+        return self
+
+    def declare_token(self, key):
+        return type("Token", (), {"undeclare": lambda _self: None})()
+
+
+def _sense_sample(tick: int):
+    from pega_core.interface import Sense
+    from services import wire
+
+    raw = wire.encode_sense(Sense(tick, False, False, 0, False, False, False))
+    return type("Sample", (), {"payload": type("P", (), {"to_bytes": lambda _self: raw})()})()
+
+
+def _brain_after_one_generation():
+    from pega_core.brain import Brain
+    from pega_core.interface import Sense
+    from pega_core.seeds import robot_rng
+
+    cfg = fast_config(robots=1, generations=5).brain
+    brain = Brain(0, cfg, robot_rng(1, 0, 0))
+    t = 0
+    while brain.generation == 0:
+        brain.step(Sense(t, False, False, t % 4, False, False, False))
+        t += 1
+    return Brain.restore(brain.snapshot(), 0, cfg), t
+
+
+def test_a_restarted_robot_sends_its_last_record_again_with_its_first_act():
+    from services import keys, wire
+    from services.robot_node import RobotNode
+
+    for resend in (True, False):
+        brain, t = _brain_after_one_generation()
+        bus = _FakeBus()
+        node = RobotNode(bus, "c", 0, 0, brain, resend_last=resend)
+        node.on_sense(_sense_sample(t))
+        node.on_sense(_sense_sample(t + 1))
+        acts = [wire.decode_act(a, brain.layout.n_bits) for a in bus.puts[keys.act("c", 0)]]
+        sent = [rec.generation for _, _, _, rec in acts if rec is not None]
+        assert sent == ([0] if resend else []), "only a restarted robot resends, once"
+        assert len(bus.puts.get(keys.status("c", 0), [])) == len(sent)
+
+
+def test_the_world_drops_a_record_it_already_has_and_counts_it(tmp_path):
+    from services.colony import run_into
+    from services.inproc import InprocTransport
+
+    cfg = fast_config(robots=2, generations=3, seed=9, transport="inproc")
+
+    class Repeating(InprocTransport):
+        """After robot 1's second record its first arrives again, as from a robot restarted late."""
+
+        def exchange(self, tick, senses, checkpoint=False):
+            out = super().exchange(tick, senses, checkpoint)
+            self.seen = getattr(self, "seen", [])
+            if 1 in out and out[1][1] is not None:
+                self.seen.append(out[1][1])
+            elif 1 in out and len(self.seen) == 2:
+                out[1] = (out[1][0], self.seen[0])
+                self.seen.append(None)
+            return out
+
+    clean = run_into(cfg, 0, InprocTransport(cfg, 0), tmp_path / "clean", "inproc")
+    noisy = run_into(cfg, 0, Repeating(cfg, 0), tmp_path / "noisy", "inproc")
+    assert noisy["duplicate_records_dropped"] == 1 and clean["duplicate_records_dropped"] == 0
+    assert records(tmp_path / "noisy" / "generations.jsonl") == records(tmp_path / "clean" / "generations.jsonl")
