@@ -52,6 +52,7 @@ class RobotNode:
         self.last_tick = -1
         self.lock = threading.Lock()
         self.done = threading.Event()
+        self.closed = False
         self.world_gone_since: float | None = time.monotonic()  # not seen yet
         self.act_pub = session.declare_publisher(keys.act(colony, robot), congestion_control=bus.BLOCK)
         self.status_pub = session.declare_publisher(keys.status(colony, robot), congestion_control=bus.BLOCK)
@@ -70,6 +71,8 @@ class RobotNode:
                 self.drops.drop(exc.kind, exc.detail)
                 return
             with self.lock:
+                if self.closed:
+                    return
                 if sense.tick <= self.last_tick:
                     self.drops.drop("stale_tick", f"tick {sense.tick} after {self.last_tick}")
                     return
@@ -105,6 +108,10 @@ class RobotNode:
         return since is not None and time.monotonic() - since >= timeout_s
 
     def close(self) -> None:
+        """Leave: a tick being answered is answered first (its act, with any record, goes out
+        before the token, so the world never stops waiting for an act that is on its way)."""
+        with self.lock:
+            self.closed = True
         self.token.undeclare()
         for s in self.subs:
             s.undeclare()
