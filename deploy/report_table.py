@@ -25,4 +25,10 @@ def print_summary(summary: dict, out: Path, console) -> None:
     console.print("F 1-5 / F -5: mean fitness of the first / last 5 generations; best: mean final best")
     if summary.get("restarts"):
         console.print(f"robot processes restarted: {summary['restarts']}")
+    if summary.get("world_restarts"):
+        console.print(f"world processes restarted from a checkpoint: {summary['world_restarts']}")
+    resumed = {s["run"]: s["resumed_at_ticks"] for s in summary.get("runs", []) if s.get("resumed_at_ticks")}
+    if resumed:
+        console.print("resumed from checkpoints: " + ", ".join(
+            f"run {r} at tick{'s' if len(t) > 1 else ''} {', '.join(map(str, t))}" for r, t in resumed.items()))
     console.print(f"wall time {summary.get('wall_s', 0):.1f} s")

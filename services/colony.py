@@ -47,7 +47,6 @@ class Transport(Protocol):
         """Transport counters for the summary (dropped messages by kind, deadlines missed...)."""
 
 
-@dataclass
 class CheckpointSink(Protocol):
     """Where a run's checkpoints go (services.records.RunFiles writes them next to the records)."""
 

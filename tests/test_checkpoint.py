@@ -145,6 +145,7 @@ def test_a_killed_launcher_is_continued_with_pega_run_resume(tmp_path, reaper):
     resumed = subprocess.run([*cli, "--resume", str(out), "--quiet"], cwd=REPO, capture_output=True,
                              text=True, timeout=240)
     assert resumed.returncode == 0, resumed.stderr
+    assert "resumed from checkpoints: run 0 at tick" in resumed.stderr
     assert not any(_alive(p) for p in orphans)  # the old processes were stopped, not left to answer
     assert records(out / "generations.jsonl") == want
 
