@@ -1,5 +1,5 @@
-"""The Zenoh configuration, built in one place: mode, endpoints, scouting off, lease, and (for a
-secure colony) user/password authentication and the router's access-control rules."""
+"""The Zenoh configuration, built in one place: mode, endpoints, scouting off, lease, reconnection,
+and (for a secure colony) user/password authentication and the router's access-control rules."""
 
 from __future__ import annotations
 
@@ -28,6 +28,18 @@ def check_endpoint(ep: str) -> str:
     return ep
 
 
+#: A client whose router went away tries again after 200 ms, then at most every 500 ms (Zenoh's
+#: default, 1 s doubling up to 4 s, rejoins up to ~4 s after a partition heals instead of ~0.2 s).
+RECONNECT = {"period_init_ms": 200, "period_max_ms": 500, "period_increase_factor": 2}
+
+#: Receive threads of an embedded router's Zenoh runtime (Zenoh's default is 2). When a peer goes
+#: silent (a partition, a frozen host) the router closes its link at lease expiry, and that close
+#: blocks one receive thread until the peer acknowledges or 10 s pass (Zenoh sets SO_LINGER 10 s
+#: on TCP links: eclipse-zenoh/zenoh#2718, #1101). With two robots cut off at once both default
+#: threads block and the router forwards nothing, for the whole colony, until the link is back.
+ROUTER_RX_THREADS = 32
+
+
 def config(mode: str, listen: str | None = None, connect: str | None = None,
            lease_ms: int | None = None, user: str | None = None, password: str | None = None,
            connect_timeout_ms: int = 10000) -> zenoh.Config:
@@ -44,6 +56,7 @@ def config(mode: str, listen: str | None = None, connect: str | None = None,
     if connect:
         c.insert_json5("connect/endpoints", json.dumps([connect]))
         c.insert_json5("connect/timeout_ms", str(int(connect_timeout_ms)))
+        c.insert_json5("connect/retry", json.dumps(RECONNECT))
     if mode == "router" and not listen:
         c.insert_json5("listen/endpoints", "[]")
     if lease_ms:
@@ -143,12 +156,24 @@ def router_config(listen: str, dictionary_file: str | Path | None = None,
     return c
 
 
-def open_router(listen: str, dictionary_file: str | Path | None = None, acl: dict | None = None) -> zenoh.Session:
+def open_router(listen: str, dictionary_file: str | Path | None = None, acl: dict | None = None,
+                rx_threads: int = ROUTER_RX_THREADS) -> zenoh.Session:
     """An embedded router listening on ``listen`` (loopback by default); secure with the two optional
     arguments (see ``router_config``). The router's own session needs no credentials and its puts are
     not subject to the ingress rules (they reach a client where that client's egress rules allow);
-    its subscribers see only what passed the ingress rules."""
-    return zenoh.open(router_config(listen, dictionary_file, acl))
+    its subscribers see only what passed the ingress rules.
+
+    ``rx_threads``: receive threads of this process's Zenoh runtime, more than the peers that may
+    go silent at once (see ``ROUTER_RX_THREADS``). Zenoh reads them from ZENOH_RUNTIME when the
+    process opens its first session, so they apply only if this is the first one (and ZENOH_RUNTIME
+    is not set already); the variable is removed again so child processes do not inherit it."""
+    if "ZENOH_RUNTIME" in os.environ:
+        return zenoh.open(router_config(listen, dictionary_file, acl))
+    os.environ["ZENOH_RUNTIME"] = f"(rx: (worker_threads: {int(rx_threads)}))"
+    try:
+        return zenoh.open(router_config(listen, dictionary_file, acl))
+    finally:
+        del os.environ["ZENOH_RUNTIME"]
 
 
 BLOCK = zenoh.CongestionControl.BLOCK

@@ -1,13 +1,16 @@
-"""Shared fixtures: small, fast colony configurations and process clean-up by PID."""
+"""Shared fixtures: small, fast colony configurations, process clean-up by PID, two network namespaces."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
+import subprocess
 import threading
 from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 
@@ -50,6 +53,56 @@ def reaper():
             os.waitpid(pid, 0)
         except ChildProcessError:
             pass
+
+
+def ip(*args: str) -> subprocess.CompletedProcess:
+    """Run ``ip ARGS`` (iproute2), capturing its output."""
+    return subprocess.run(["ip", *args], capture_output=True, text=True)
+
+
+class Hosts(NamedTuple):
+    """Two network namespaces joined by a veth pair: ``a`` (device ``dev_a``, 10.77.0.1/24) and
+    ``b`` (device ``dev_b``, 10.77.0.2/24)."""
+
+    a: str
+    b: str
+    dev_a: str
+    dev_b: str
+    addr_a: str = "10.77.0.1"
+    addr_b: str = "10.77.0.2"
+
+
+@pytest.fixture
+def two_hosts():
+    """Two network namespaces made for the test and removed after it (with their veth pair); the
+    10.77.x addresses exist only inside them. Skips where namespaces cannot be made."""
+    if shutil.which("ip") is None:
+        pytest.skip("no `ip` command (iproute2) on this machine")
+    tag = f"pega{os.getpid() % 100000}"
+    hosts = Hosts(f"{tag}a", f"{tag}b", f"{tag}va", f"{tag}vb")
+    made = []
+    try:
+        for ns in (hosts.a, hosts.b):
+            res = ip("netns", "add", ns)
+            if res.returncode != 0:
+                pytest.skip(f"cannot make network namespaces here: {res.stderr.strip()}")
+            made.append(ns)
+        a, b, va, vb = hosts.a, hosts.b, hosts.dev_a, hosts.dev_b
+        steps = [("link", "add", va, "type", "veth", "peer", "name", vb),
+                 ("link", "set", va, "netns", a), ("link", "set", vb, "netns", b),
+                 ("-n", a, "addr", "add", f"{hosts.addr_a}/24", "dev", va),
+                 ("-n", b, "addr", "add", f"{hosts.addr_b}/24", "dev", vb),
+                 ("-n", a, "link", "set", va, "up"), ("-n", b, "link", "set", vb, "up"),
+                 ("-n", a, "link", "set", "lo", "up"), ("-n", b, "link", "set", "lo", "up")]
+        for step in steps:
+            res = ip(*step)
+            if res.returncode != 0:
+                pytest.skip(f"cannot set up the veth pair: ip {' '.join(step)}: {res.stderr.strip()}")
+        yield hosts
+    finally:
+        ip("link", "del", hosts.dev_a)  # only there if it never moved into its namespace
+        for ns in made:
+            ip("netns", "del", ns)
 
 
 class StatusTap:

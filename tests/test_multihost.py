@@ -6,58 +6,21 @@ them) and removes them afterwards; it is skipped where namespaces cannot be made
 
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
 import sys
-
-import pytest
 
 from deploy.launcher import launch
 
 from .conftest import fast_config, records
 
 
-def _ip(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["ip", *args], capture_output=True, text=True)
-
-
-@pytest.fixture
-def two_hosts():
-    if shutil.which("ip") is None:
-        pytest.skip("no `ip` command (iproute2) on this machine")
-    tag = f"pega{os.getpid() % 100000}"
-    a, b = f"{tag}a", f"{tag}b"
-    made = []
-    try:
-        for ns in (a, b):
-            res = _ip("netns", "add", ns)
-            if res.returncode != 0:
-                pytest.skip(f"cannot make network namespaces here: {res.stderr.strip()}")
-            made.append(ns)
-        steps = [("link", "add", f"{tag}va", "type", "veth", "peer", "name", f"{tag}vb"),
-                 ("link", "set", f"{tag}va", "netns", a), ("link", "set", f"{tag}vb", "netns", b),
-                 ("-n", a, "addr", "add", "10.77.0.1/24", "dev", f"{tag}va"),
-                 ("-n", b, "addr", "add", "10.77.0.2/24", "dev", f"{tag}vb"),
-                 ("-n", a, "link", "set", f"{tag}va", "up"), ("-n", b, "link", "set", f"{tag}vb", "up"),
-                 ("-n", a, "link", "set", "lo", "up"), ("-n", b, "link", "set", "lo", "up")]
-        for step in steps:
-            res = _ip(*step)
-            if res.returncode != 0:
-                pytest.skip(f"cannot set up the veth pair: ip {' '.join(step)}: {res.stderr.strip()}")
-        yield a, b
-    finally:
-        for ns in made:
-            _ip("netns", "del", ns)
-
-
 def test_robots_on_another_host_give_the_records_of_a_single_host_run(tmp_path, two_hosts, reaper):
-    host_a, host_b = two_hosts
+    host_a, host_b = two_hosts.a, two_hosts.b
     cfg_file = tmp_path / "fast.toml"
     cfg_file.write_text("[brain]\neval_s = 8.0\nseek_s = 20.0\n[run]\nstate_hz = 20.0\n")
     cfg = fast_config(robots=3, generations=3, seed=17, colony="twohosts")
     launch(cfg.with_run(transport="inproc"), tmp_path / "single")
-    ep = "tcp/10.77.0.1:7447"
+    ep = f"tcp/{two_hosts.addr_a}:7447"
     out = tmp_path / "multi"
     world_side = subprocess.Popen(
         ["ip", "netns", "exec", host_a, sys.executable, "-m", "deploy.cli", "run", "--config", str(cfg_file),
