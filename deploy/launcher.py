@@ -233,13 +233,16 @@ class ZenohColony:
         """--restart-dead: start again, from its state file, every robot process that crashed."""
         world, robots = self.running[lane]
         run = self.current_run[lane]
+        restarted = False
         for k, p in enumerate(robots):
             if p.poll() is not None and p.returncode != 0 and world.poll() is None:
                 resume = self.state_path(run, p.robot_id).exists()
                 robots[k] = self._spawn_robot(lane, run, p.robot_id, resume=resume)
                 self.restarts += 1
-        with self._lock:
-            self._refresh_procs()
+                restarted = True
+        if restarted:
+            with self._lock:
+                self._refresh_procs()
 
     def wait_run(self, lane: int = 0) -> int:
         """Wait for the lane's world to finish, then for its robots to leave; the world's exit code.

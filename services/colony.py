@@ -43,6 +43,9 @@ class Transport(Protocol):
     def take_rejoined(self) -> list[int]:
         """Dead robots that came back since the last call."""
 
+    def wait_rejoin(self, timeout_s: float) -> bool:
+        """Block until a dead robot came back (True) or ``timeout_s`` passed (False)."""
+
     def counters(self) -> dict:
         """Transport counters for the summary (dropped messages by kind, deadlines missed...)."""
 
@@ -93,7 +96,9 @@ def run_colony(
 ) -> ColonyResult:
     """Run one colony to the end: every live robot done ("done"), the simulated-time budget
     ("budget"), the tick limit ("tick_limit"), every robot dead ("all_dead"), or
-    ``should_stop()`` ("stopped").
+    ``should_stop()`` ("stopped"). When the live robots are done but some dead ones are not, it
+    first waits up to ``run.rejoin_grace_s`` (wall time, once per such set) for one to come back
+    (a partitioned or restarting robot), and goes on if one does.
 
     ``on_state`` gets a state snapshot at most ``run.state_hz`` times per wall second (for live
     views); ``record_state`` gets one every ``run.record_every`` ticks (deterministic, for replay).
@@ -119,6 +124,7 @@ def run_colony(
         finished, fitness, best, n = set(), {}, {}, 0
     resumed_at = world.tick if resume is not None else -1
     duplicates = 0
+    waited_for: set[int] = set()  # dead robots the end already waited for in vain
     state_every = 1.0 / cfg.run.state_hz if cfg.run.state_hz > 0 else float("inf")
     t0 = time.perf_counter()
     next_state = t0
@@ -130,6 +136,10 @@ def run_colony(
             world.revive(rid)
         active = world.alive - finished
         if not active:
+            lost = set(world.robot_ids) - world.alive - finished
+            if lost - waited_for and transport.wait_rejoin(cfg.run.rejoin_grace_s):
+                continue
+            waited_for |= lost
             end = "done" if world.alive else "all_dead"
             break
         if world.tick >= cfg.max_ticks:

@@ -47,6 +47,7 @@ class RunConfig:
     max_ticks: int = 0
     checkpoint_every: int = 0
     orphan_timeout_s: float = 30.0
+    rejoin_grace_s: float = 10.0
 
     def validate(self) -> None:
         if self.robots < 1:
@@ -71,6 +72,8 @@ class RunConfig:
             raise ConfigError(f"run.lease_ms must be >= 200, got {self.lease_ms}")
         if self.checkpoint_every < 0:
             raise ConfigError(f"run.checkpoint_every must be >= 0, got {self.checkpoint_every}")
+        if self.rejoin_grace_s < 0:
+            raise ConfigError(f"run.rejoin_grace_s must be >= 0, got {self.rejoin_grace_s}")
         if not self.orphan_timeout_s > 0:
             raise ConfigError(f"run.orphan_timeout_s must be > 0, got {self.orphan_timeout_s}")
         if self.max_ticks < 0:

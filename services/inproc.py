@@ -44,5 +44,8 @@ class InprocTransport:
     def take_rejoined(self) -> list[int]:
         return []
 
+    def wait_rejoin(self, timeout_s: float) -> bool:
+        return False  # brains in this process never die
+
     def counters(self) -> dict:
         return {}

@@ -166,6 +166,10 @@ class ZenohTransport:
             out, self._rejoined_new = self._rejoined_new, []
             return out
 
+    def wait_rejoin(self, timeout_s: float) -> bool:
+        with self.cond:
+            return self.cond.wait_for(lambda: bool(self._rejoined_new), timeout_s)
+
     def counters(self) -> dict:
         return {"dropped": dict(self.drops.counts), "deadlines_missed": self.deadlines_missed,
                 "deaths": self.deaths, "rejoins": self.rejoins}

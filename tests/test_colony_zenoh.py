@@ -30,7 +30,7 @@ def test_zenoh_records_equal_inproc_records_with_three_robots(tmp_path):
 
 
 def test_killed_robot_is_dropped_and_colony_finishes_without_losing_records(tmp_path, reaper):
-    cfg = fast_config(robots=3, generations=4, seed=3, colony="killtest")
+    cfg = fast_config(robots=3, generations=4, seed=3, colony="killtest", rejoin_grace_s=0.5)
     with zenoh_colony(cfg, tmp_path, reaper) as (colony, tap, start):
         start()
         assert tap.wait_for(lambda r: r["robot"] == 2 and r["generation"] == 0)

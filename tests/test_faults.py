@@ -149,3 +149,38 @@ def test_the_world_drops_a_record_it_already_has_and_counts_it(tmp_path):
     noisy = run_into(cfg, 0, Repeating(cfg, 0), tmp_path / "noisy", "inproc")
     assert noisy["duplicate_records_dropped"] == 1 and clean["duplicate_records_dropped"] == 0
     assert records(tmp_path / "noisy" / "generations.jsonl") == records(tmp_path / "clean" / "generations.jsonl")
+
+
+def test_the_end_waits_for_a_dead_robot_that_comes_back(tmp_path):
+    from services.colony import run_into
+    from services.inproc import InprocTransport
+
+    cfg = fast_config(robots=2, generations=3, seed=4, transport="inproc")
+
+    class Partitioned(InprocTransport):
+        """Robot 1 is cut off at tick 50; it is back only if the end waits for it."""
+
+        comes_back = True
+
+        def exchange(self, tick, senses, checkpoint=False):
+            self.tick = tick
+            return super().exchange(tick, senses, checkpoint)
+
+        def take_dead(self):
+            return [1] if getattr(self, "tick", 0) == 50 else []
+
+        def wait_rejoin(self, timeout_s):
+            self.back = self.comes_back
+            return self.back
+
+        def take_rejoined(self):
+            back, self.back = getattr(self, "back", False), False
+            return [1] if back else []
+
+    back = run_into(cfg, 0, Partitioned(cfg, 0), tmp_path / "back", "inproc")
+    Partitioned.comes_back = False
+    gone = run_into(cfg, 0, Partitioned(cfg, 0), tmp_path / "gone", "inproc")
+    gens = lambda d, rid: [r["generation"] for r in records(tmp_path / d / "generations.jsonl") if r["robot"] == rid]
+    assert back["end"] == gone["end"] == "done"
+    assert gens("back", 1) == [0, 1, 2] and gens("back", 0) == [0, 1, 2]
+    assert gens("gone", 1) == [] and gens("gone", 0) == [0, 1, 2]
