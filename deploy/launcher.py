@@ -130,6 +130,7 @@ class ZenohColony:
         self.finished = False
         self.endpoint = connect or listen or bus.free_endpoint()
         self.secrets = None
+        rx = max(bus.ROUTER_RX_THREADS, cfg.run.robots + 4)  # more than the peers that may go silent at once
         if secure:  # deploy/security.py: per-run credentials, the router demands them and applies ACL rules
             from . import security
 
@@ -138,9 +139,9 @@ class ZenohColony:
             self.secrets = security.ensure_secrets(out, cfg.run.robots)
             acl = security.access_control([self.lane_name(k) for k in range(lanes)], cfg.run.robots)
             security.write_acl(self.secrets, acl)
-            self.session = bus.open_router(self.endpoint, self.secrets.dictionary_file, acl)
+            self.session = bus.open_router(self.endpoint, self.secrets.dictionary_file, acl, rx_threads=rx)
         else:
-            self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint)
+            self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint, rx_threads=rx)
         n_bits = get_task(cfg.run.task).layout.n_bits
 
         def on_status(sample):
