@@ -33,19 +33,16 @@ def _open_for_append(path: Path, keep_bytes: int | None):
     return f
 
 
-class RecordWriter:
-    """Appends generation records as JSON lines, flushing each, so a crash loses at most one line.
-
-    ``keep_bytes``: continue an existing file from that size (a resume) instead of a new one."""
+class _AppendFile:
+    """A file written by appending whole entries, each flushed at once, so a crash loses at most
+    the one being written. ``keep_bytes``: continue an existing file from that size (a resume)."""
 
     def __init__(self, path: Path, keep_bytes: int | None = None):
         self._f = _open_for_append(path, keep_bytes)
-        self.count = 0
 
-    def write(self, record: GenerationRecord) -> None:
-        self._f.write((json.dumps(record_to_dict(record)) + "\n").encode())
+    def _append(self, data: bytes) -> None:
+        self._f.write(data)
         self._f.flush()
-        self.count += 1
 
     def tell(self) -> int:
         return self._f.tell()
@@ -54,26 +51,24 @@ class RecordWriter:
         self._f.close()
 
 
-class StateRecorder:
-    """Appends state snapshots to a msgpack stream (``states.msgpack``), flushing each."""
+class RecordWriter(_AppendFile):
+    """Appends generation records as JSON lines (``generations.jsonl``)."""
+
+    def write(self, record: GenerationRecord) -> None:
+        self._append((json.dumps(record_to_dict(record)) + "\n").encode())
+
+
+class StateRecorder(_AppendFile):
+    """Appends state snapshots to a msgpack stream (``states.msgpack``)."""
 
     def __init__(self, path: Path, keep_bytes: int | None = None):
         import msgpack
 
+        super().__init__(path, keep_bytes)
         self._packer = msgpack.Packer(use_bin_type=True)
-        self._f = _open_for_append(path, keep_bytes)
-        self.count = 0
 
     def write(self, snapshot: dict) -> None:
-        self._f.write(self._packer.pack(snapshot))
-        self._f.flush()
-        self.count += 1
-
-    def tell(self) -> int:
-        return self._f.tell()
-
-    def close(self) -> None:
-        self._f.close()
+        self._append(self._packer.pack(snapshot))
 
 
 CHECKPOINT = "checkpoint.msgpack"
@@ -170,12 +165,10 @@ def read_states(path: Path, wall: bool = True) -> list[dict]:
 
 
 def write_json_atomic(path: Path, obj) -> None:
-    """Write JSON to ``path`` via a temporary file and rename."""
+    """Write JSON to ``path`` atomically (``write_bytes_atomic``), making its directory if needed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=False) + "\n")
-    os.replace(tmp, path)
+    write_bytes_atomic(path, (json.dumps(obj, indent=2, sort_keys=False) + "\n").encode())
 
 
 def read_records(path: Path) -> list[dict]:
