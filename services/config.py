@@ -26,6 +26,12 @@ class ConfigError(ValueError):
     """A configuration value that cannot be used; the message names it."""
 
 
+#: [run] values and their least allowed value.
+_RUN_AT_LEAST = {"robots": 1, "generations": 1, "runs": 1, "seed": 0, "sim_minutes": 0, "density": 0,
+                 "record_every": 0, "lease_ms": 200, "checkpoint_every": 0, "rejoin_grace_s": 0,
+                 "max_ticks": 0}
+
+
 @dataclass(frozen=True, slots=True)
 class RunConfig:
     """What to run: task, colony size, length, seeds, transport."""
@@ -50,34 +56,14 @@ class RunConfig:
     rejoin_grace_s: float = 10.0
 
     def validate(self) -> None:
-        if self.robots < 1:
-            raise ConfigError(f"run.robots must be >= 1, got {self.robots}")
-        if self.generations < 1:
-            raise ConfigError(f"run.generations must be >= 1, got {self.generations}")
-        if self.runs < 1:
-            raise ConfigError(f"run.runs must be >= 1, got {self.runs}")
-        if self.seed < 0:
-            raise ConfigError(f"run.seed must be >= 0, got {self.seed}")
+        for name, low in _RUN_AT_LEAST.items():
+            if getattr(self, name) < low:
+                raise ConfigError(f"run.{name} must be >= {low}, got {getattr(self, name)}")
+        for name in ("tick_s", "orphan_timeout_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"run.{name} must be > 0, got {getattr(self, name)}")
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"run.transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
-        if not self.tick_s > 0:
-            raise ConfigError(f"run.tick_s must be > 0, got {self.tick_s}")
-        if self.sim_minutes < 0:
-            raise ConfigError(f"run.sim_minutes must be >= 0, got {self.sim_minutes}")
-        if self.density < 0:
-            raise ConfigError(f"run.density must be >= 0, got {self.density}")
-        if self.record_every < 0:
-            raise ConfigError(f"run.record_every must be >= 0, got {self.record_every}")
-        if self.lease_ms < 200:
-            raise ConfigError(f"run.lease_ms must be >= 200, got {self.lease_ms}")
-        if self.checkpoint_every < 0:
-            raise ConfigError(f"run.checkpoint_every must be >= 0, got {self.checkpoint_every}")
-        if self.rejoin_grace_s < 0:
-            raise ConfigError(f"run.rejoin_grace_s must be >= 0, got {self.rejoin_grace_s}")
-        if not self.orphan_timeout_s > 0:
-            raise ConfigError(f"run.orphan_timeout_s must be > 0, got {self.orphan_timeout_s}")
-        if self.max_ticks < 0:
-            raise ConfigError(f"run.max_ticks must be >= 0, got {self.max_ticks}")
         try:
             get_task(self.task)
             check_colony(self.colony)
