@@ -45,6 +45,7 @@ import msgpack  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
+from deploy.launcher import colony_pids  # noqa: E402
 from services import bus, keys  # noqa: E402
 from services.records import read_records, run_dir  # noqa: E402
 
@@ -60,22 +61,6 @@ def rss_kb(pid: int) -> int | None:
     except OSError:
         return None
     return None
-
-
-def cmdline(pid: int) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-    except OSError:
-        return ""
-
-
-def colony_pids(out: Path, module: str) -> list[int]:
-    """PIDs of the colony's live processes running ``module`` (from the launcher's pids.json)."""
-    try:
-        pids = json.loads((out / "pids.json").read_text())
-    except (OSError, ValueError):
-        return []
-    return [p for p in pids if module in cmdline(p) and str(out) in cmdline(p)]
 
 
 def write_config(path: Path, robots: int, sim_minutes: float, checkpoint_every: int, colony: str) -> None:
@@ -165,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
             last_note = 0.0
             while launcher.poll() is None:
                 now = time.monotonic()
-                world = colony_pids(out, "services.world_node")
+                world = colony_pids(out, "world_node")
                 for w in world:
                     worlds.setdefault(w, now - t0)
                 if now >= next_sample:
@@ -181,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
                     console.print(f"{now - t0:7.0f} s  killed the world (pid {world[0]})")
                 elif now >= next_kill:
                     next_kill = now + args.kill_every
-                    robots = colony_pids(out, "services.robot_node")
+                    robots = colony_pids(out, "robot_node")
                     if robots and not quiet:
                         victim = rng.choice(robots)
                         try:

@@ -83,20 +83,25 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
-def reap_orphans(out: Path, grace_s: float = 5.0) -> list[int]:
-    """Stop the processes a killed launcher left running for ``out`` (its ``pids.json``), by PID,
-    only those whose command line still names ``out``; the PIDs stopped."""
+def _runs_for(pid: int, out: Path, module: str) -> bool:
+    """Is ``pid`` still a ``services.<module>`` process of the colony in ``out``? (Every world and
+    robot process of ``out`` is given ``out/config.toml``; a reused PID is not.)"""
+    cmd = _cmdline(pid)
+    return str(out / "config.toml") in cmd and f"services.{module}" in cmd
+
+
+def colony_pids(out: Path, module: str = "") -> list[int]:
+    """The processes in ``out/pids.json`` still running ``services.<module>`` (any with "") for ``out``."""
     try:
-        pids = [int(p) for p in json.loads((out / PIDS).read_text())]
+        pids = [int(p) for p in json.loads((Path(out) / PIDS).read_text())]
     except (OSError, ValueError, TypeError):
         return []
-    ours = str(out / "config.toml")  # every world and robot process of ``out`` is given it
+    return [p for p in pids if p != os.getpid() and _runs_for(p, Path(out), module)]
 
-    def left_running(pid: int) -> bool:
-        cmd = _cmdline(pid)
-        return ours in cmd and "services." in cmd
 
-    found = [p for p in pids if p != os.getpid() and left_running(p)]
+def reap_orphans(out: Path, grace_s: float = 5.0) -> list[int]:
+    """Stop, by PID, the processes a killed launcher left running for ``out``; the PIDs stopped."""
+    found = colony_pids(out)
     for sig in (signal.SIGTERM, signal.SIGKILL):
         for p in found:
             try:
@@ -104,7 +109,7 @@ def reap_orphans(out: Path, grace_s: float = 5.0) -> list[int]:
             except ProcessLookupError:
                 pass
         deadline = time.monotonic() + grace_s
-        while time.monotonic() < deadline and any(left_running(p) for p in found):
+        while time.monotonic() < deadline and any(_runs_for(p, out, "") for p in found):
             time.sleep(0.05)
     return found
 

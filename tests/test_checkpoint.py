@@ -9,6 +9,7 @@ SIGKILLed and the run continued with `pega run --resume DIR`.
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import signal
 import subprocess
@@ -139,7 +140,7 @@ def test_a_killed_launcher_is_continued_with_pega_run_resume(tmp_path, reaper):
         assert tap.wait_for(lambda r: r["generation"] >= 2)
         os.kill(launcher.pid, signal.SIGKILL)  # its router goes with it; world and robots are orphans
         launcher.wait()
-    orphans = [int(p) for p in (out / "pids.json").read_text().strip("[]\n ").split(",")]
+    orphans = json.loads((out / "pids.json").read_text())
     reaper.extend(orphans)
     assert any(_alive(p) for p in orphans)
     resumed = subprocess.run([*cli, "--resume", str(out), "--quiet"], cwd=REPO, capture_output=True,
