@@ -118,10 +118,9 @@ def run_colony(
         finished = set(resume["finished"])
         fitness = {int(k): list(v) for k, v in resume["fitness"].items()}
         best = {int(k): v for k, v in resume["best"].items()}
-        n = resume["records"]
     else:
         world = World(cfg.world, cfg.run.robots, world_rng(cfg.run.seed, run))
-        finished, fitness, best, n = set(), {}, {}, 0
+        finished, fitness, best = set(), {}, {}
     resumed_at = world.tick if resume is not None else -1
     duplicates = 0
     waited_for: set[int] = set()  # dead robots the end already waited for in vain
@@ -153,7 +152,8 @@ def run_colony(
             blob = world.checkpoint()
             world = World.restore(blob)  # recipe A: the run itself goes on from the restored copy
             pending = {"run": run, "tick": world.tick, "world": blob, "finished": sorted(finished),
-                       "fitness": {k: list(v) for k, v in fitness.items()}, "best": dict(best), "records": n,
+                       "fitness": {k: list(v) for k, v in fitness.items()}, "best": dict(best),
+                       "records": sum(map(len, fitness.values())),
                        **(checkpoints.mark() if checkpoints is not None else {})}
         senses = {i: s for i, s in world.senses().items() if i in active}
         if record_every and world.tick % record_every == 0:
@@ -173,7 +173,6 @@ def run_colony(
             if rec is not None:
                 rec = replace(rec, run=run)
                 write(rec)
-                n += 1
                 fitness.setdefault(rid, []).append(rec.fitness)
                 best[rid] = rec.best_fitness
             if cmd.phase == Phase.DONE:
@@ -191,7 +190,7 @@ def run_colony(
     return ColonyResult(
         run=run, robots=cfg.run.robots, generations=cfg.run.generations, ticks=world.tick,
         t_sim=round(world.tick * cfg.run.tick_s, 6), wall_s=round(wall, 3),
-        ticks_per_s=round(world.tick / wall, 1) if wall > 0 else 0.0, records=n,
+        ticks_per_s=round(world.tick / wall, 1) if wall > 0 else 0.0, records=sum(map(len, fitness.values())),
         duplicate_records_dropped=duplicates, end=end,
         first5_mean=float(np.mean(first5)) if first5 else None,
         last5_mean=float(np.mean(last5)) if last5 else None,
