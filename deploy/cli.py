@@ -1,54 +1,19 @@
-"""The `pega` command line: run, monitor, robot, world."""
+"""The `pega` command line: one subparser per command, each bound to its runner by ``func``.
+
+Every runner takes the parsed namespace and reads it through the typed option objects of
+``deploy.cli_types`` (never ``args.x`` an other parser may not define). A ``ConfigError``
+anywhere becomes one line on stderr and exit code 2.
+"""
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 from services.config import ColonyConfig, ConfigError, load
 
-
-class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit code 2."""
-
-    def error(self, message: str):  # noqa: D102
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def int_at_least(minimum: int):
-    """An argparse type: an integer >= minimum, with a message naming the bound."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = None
-        if value is None or value < minimum:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
-        return value
-    return parse
-
-
-positive_int, nonneg_int = int_at_least(1), int_at_least(0)
-
-
-def endpoint(text: str) -> str:
-    from services.bus import check_endpoint
-
-    try:
-        return check_endpoint(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def colony_name(text: str) -> str:
-    from services.keys import check_colony
-
-    try:
-        return check_colony(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+from .cli_types import (LaunchOptions, Parser, ReproduceOptions, RunChanges, SweepOptions, colony_name,
+                        endpoint, nonneg_int, positive_float, positive_int)
 
 
 def _common_run_options(p, runs_default="1") -> None:
@@ -94,6 +59,7 @@ def build_parser() -> Parser:
     r.add_argument("--config", type=Path, help="a colony TOML file (command-line values override it)")
     r.add_argument("--task", help="task to learn (default phototaxis)")
     _common_run_options(r)
+    r.set_defaults(func=cmd_run)
 
     from .experiments import ALL, EXPERIMENTS
 
@@ -101,11 +67,13 @@ def build_parser() -> Parser:
                        description="Run an experiment of the paper (or learn-all) and write its report.")
     e.add_argument("name", choices=ALL, metavar="NAME", help="one of: " + ", ".join(ALL))
     _common_run_options(e, runs_default=None)
+    e.set_defaults(func=cmd_experiment)
 
     rep = sub.add_parser("report", help="figures, tables and statistics of a run directory")
     rep.add_argument("dir", type=Path, help="a run directory (pega run / experiment) or a sweep directory")
-    rep.add_argument("--threshold", type=float, help="sweeps: fitness threshold for time-to-threshold "
-                                                      "(default 80%% of the best final mean)")
+    rep.add_argument("--threshold", type=positive_float, help="sweeps: fitness threshold for time-to-threshold "
+                                                               "(default 80%% of the best final mean)")
+    rep.set_defaults(func=cmd_report)
 
     rp = sub.add_parser("reproduce", help="run all six paper experiments + learn-all and write the full report")
     rp.add_argument("--out", type=Path, required=True)
@@ -115,7 +83,8 @@ def build_parser() -> Parser:
     rp.add_argument("--generations", type=positive_int, help="generations (default 30)")
     rp.add_argument("--only", help=f"comma-separated subset of: {', '.join(EXPERIMENTS)}")
     rp.add_argument("--force", action="store_true", help="redo experiments already in --out")
-    rp.add_argument("--quiet", action="store_true")
+    rp.add_argument("--quiet", action="store_true", help="no live progress")
+    rp.set_defaults(func=cmd_reproduce)
 
     sw = sub.add_parser("sweep", help="colony sizes x methods, resumable; `pega report DIR` draws it",
                         description="Run every (method, colony size) combination with the same simulated-time "
@@ -129,35 +98,39 @@ def build_parser() -> Parser:
     sw.add_argument("--seed", type=nonneg_int, default=1)
     sw.add_argument("--out", type=Path, required=True)
     sw.add_argument("--config", type=Path, help="base colony TOML")
-    sw.add_argument("--density", type=float, help="robots per m² (default 2/9: the 2-robot 3x3 m arena); "
+    sw.add_argument("--density", type=positive_float, help="robots per m² (default 2/9: the 2-robot 3x3 m arena); "
                                                    "the arena grows with the colony")
     sw.add_argument("--arena", help="fixed arena WxH in metres instead (crowding)")
     sw.add_argument("--transport", choices=("zenoh", "inproc"), default="inproc")
     sw.add_argument("--jobs", type=positive_int, default=2)
-    sw.add_argument("--quiet", action="store_true")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=cmd_sweep)
 
     rb = sub.add_parser("robots", help="run some robot processes here for a colony whose world is elsewhere",
                         description="Join a colony launched on another host with `pega run --remote-ids`.")
     rb.add_argument("--connect", type=endpoint, required=True, help="the router, e.g. tcp/HOST:7447")
     rb.add_argument("--colony", type=colony_name, default="default")
     rb.add_argument("--ids", required=True, help="robot ids to run here: 0-3, 0-1,4 or all")
-    rb.add_argument("--idle", type=float, default=10.0, help="give up after this many seconds without a run")
+    rb.add_argument("--idle", type=positive_float, default=10.0, help="give up after this many seconds without a run")
     rb.add_argument("--credentials-dir", type=Path, metavar="DIR",
                     help="a secure colony: directory holding robot-K.json (copied from the world host's DIR/secrets/)")
+    rb.set_defaults(func=cmd_robots)
 
     sc = sub.add_parser("secrets", help="make (or keep) the credentials of a secure colony in DIR/secrets/",
                         description="Generate the credentials `pega run --secure --out DIR` will use, e.g. "
                                     "to copy robot-K.json to other hosts before the run starts.")
     sc.add_argument("--out", type=Path, required=True, help="the run directory")
     sc.add_argument("--robots", type=positive_int, required=True, help="colony size")
+    sc.set_defaults(func=cmd_secrets)
 
     m = sub.add_parser("monitor", help="watch a running colony (subscribes only)")
     m.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447")
     m.add_argument("--colony", type=colony_name, default="default")
     m.add_argument("--robots", type=positive_int, help="colony size (default: learned from the bus)")
-    m.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    m.add_argument("--seconds", type=positive_float, help="stop after this many seconds (default: until Ctrl-C)")
     m.add_argument("--credentials", type=Path, metavar="FILE",
                    help="a secure colony: the monitor's credentials (DIR/secrets/monitor.json)")
+    m.set_defaults(func=cmd_monitor)
 
     from . import view_cli
 
@@ -167,112 +140,47 @@ def build_parser() -> Parser:
     return p
 
 
-FIXED_ON_RESUME = ("config", "task", "robots", "generations", "seed", "runs", "transport", "colony",
-                   "record", "checkpoint", "out", "force")
-
-
 def _resolve_run(args, base: ColonyConfig | None = None) -> ColonyConfig:
+    """The configuration of `pega run` / `experiment`: ``base`` (or --config) with the options on top."""
+    changes = RunChanges.from_args(args)
     if getattr(args, "resume", None) is not None:
-        return _resume_config(args)
+        return _resume_config(args.resume, changes, LaunchOptions.from_args(args))
     if base is None:
-        base = load(args.config) if getattr(args, "config", None) else ColonyConfig()
-    return base.with_run(task=getattr(args, "task", None), robots=args.robots, generations=args.generations,
-                         seed=args.seed, runs=args.runs, transport=args.transport,
-                         colony=getattr(args, "colony", None), record_every=getattr(args, "record", None),
-                         checkpoint_every=getattr(args, "checkpoint", None))
+        base = load(changes.config) if changes.config else ColonyConfig()
+    return base.with_run(task=changes.task, robots=changes.robots, generations=changes.generations,
+                         seed=changes.seed, runs=changes.runs, transport=changes.transport,
+                         colony=changes.colony, record_every=changes.record,
+                         checkpoint_every=changes.checkpoint)
 
 
-def _resume_config(args) -> ColonyConfig:
+def _resume_config(resume: Path, changes: RunChanges, opts: LaunchOptions) -> ColonyConfig:
     """--resume DIR: the configuration the runs in DIR were started with (nothing may change it)."""
-    given = [f"--{k}" for k in FIXED_ON_RESUME if getattr(args, k, None) not in (None, False)]
+    given = changes.given() + [f"--{k}" for k in ("out", "force") if getattr(opts, k) not in (None, False)]
     if given:
         raise ConfigError(f"--resume continues DIR with its own configuration; drop {', '.join(given)}")
-    if not (args.resume / "config.toml").exists():
-        raise ConfigError(f"--resume: {args.resume} holds no run (no config.toml)")
-    args.out = args.resume
-    return load(args.resume / "config.toml")
+    if not (resume / "config.toml").exists():
+        raise ConfigError(f"--resume: {resume} holds no run (no config.toml)")
+    return load(resume / "config.toml")
 
 
-def _check_out(out: Path, force: bool) -> None:
-    if (out / "generations.jsonl").exists() and not force:
-        raise ConfigError(f"{out} already holds a run; pass --force to overwrite, choose another --out, "
-                          f"or continue it with --resume {out}")
-
-
-def run_with_progress(cfg: ColonyConfig, out: Path, args, console) -> tuple[dict, bool]:
-    """Launch ``cfg`` into ``out`` with live progress; (merged summary, interrupted?)."""
-    from .launcher import launch
-    from .progress import ColonyView
-
-    view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task,
-                      table=args.jobs == 1)
-    live = None if args.quiet else view.live(console)
-    try:
-        if live:
-            live.start()
-        remote = frozenset()
-        if getattr(args, "remote_ids", None):
-            from .robots import parse_ids
-
-            if cfg.run.transport != "zenoh":
-                raise ConfigError("--remote-ids needs --transport zenoh")
-            remote = frozenset(parse_ids(args.remote_ids, cfg.run.robots))
-        if getattr(args, "secure", False) and (cfg.run.transport != "zenoh" or getattr(args, "connect", None)):
-            raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
-        listen = getattr(args, "listen", None)
-        if getattr(args, "view", False):
-            listen = _start_view(cfg, args, listen)
-        return launch(cfg, out, listen=listen, connect=getattr(args, "connect", None),
-                      jobs=args.jobs, view=view, remote_ids=remote, resume=args.resume is not None,
-                      restart_dead=getattr(args, "restart_dead", False),
-                      secure=getattr(args, "secure", False)), False
-    except KeyboardInterrupt:
-        return json.loads((out / "summary.json").read_text()), True
-    finally:
-        if live:
-            live.stop()
-        if getattr(args, "_viewer", None) is not None:
-            import subprocess
-
-            from .launcher import stop_all
-
-            try:
-                args._viewer.wait(3.0)  # it closes itself on the world's end (--exit-on-end)
-            except subprocess.TimeoutExpired:
-                stop_all([args._viewer])
-
-
-def _start_view(cfg: ColonyConfig, args, listen: str | None) -> str:
-    """--view: open `pega view` on the colony about to start; the router endpoint to use."""
-    from services.bus import free_endpoint
-
-    from .launcher import spawn
-
-    if cfg.run.transport != "zenoh":
-        raise ConfigError("--view needs --transport zenoh (the view attaches over the bus)")
-    endpoint = getattr(args, "connect", None) or listen or free_endpoint()
-    colony = cfg.run.colony if args.jobs == 1 else f"{cfg.run.colony}.0"
-    extra = ["--exit-on-end"] if cfg.run.runs == 1 else []
-    args._viewer = spawn("deploy.cli", ["view", "--connect", endpoint, "--colony", colony, *extra],
-                         Path(args.out or ".") / "logs" / "view.log" if args.out else Path("/dev/null"))
-    return listen or (None if getattr(args, "connect", None) else endpoint)
-
-
-def _launch_command(args, cfg: ColonyConfig, out: Path, after=None) -> int:
+def _launch_command(args, cfg: ColonyConfig, default_out: Path, after=None) -> int:
     """Shared body of `pega run` and `pega experiment`: launch, summarise, then ``after(out)``."""
     from rich.console import Console
 
     from .report_table import print_summary
+    from .runner import check_out, run_with_progress
 
+    opts = LaunchOptions.from_args(args)
+    out = opts.resume or opts.out or default_out
     console = Console(stderr=True)
-    if args.resume is None:
-        _check_out(out, args.force)
-    summary, interrupted = run_with_progress(cfg, out, args, console)
+    if opts.resume is None:
+        check_out(out, opts.force)
+    summary, interrupted = run_with_progress(cfg, out, opts, console)
     print_summary(summary, out, console)
     if interrupted:
+        again = f"{args.command}{' ' + args.name if args.command == 'experiment' else ''}"
         console.print(f"[yellow]interrupted[/]: every process stopped; the records so far are in {out}; "
-                      f"continue with: pega {args.command}{' ' + args.name if args.command == 'experiment' else ''} "
-                      f"--resume {out}")
+                      f"continue with: pega {again} --resume {out}")
         return 0
     if after is not None:
         after(out, console)
@@ -281,7 +189,7 @@ def _launch_command(args, cfg: ColonyConfig, out: Path, after=None) -> int:
 
 def cmd_run(args) -> int:
     cfg = _resolve_run(args)
-    return _launch_command(args, cfg, args.out or Path("runs") / f"{cfg.run.task}-{cfg.run.robots}r-s{cfg.run.seed}")
+    return _launch_command(args, cfg, Path("runs") / f"{cfg.run.task}-{cfg.run.robots}r-s{cfg.run.seed}")
 
 
 def cmd_experiment(args) -> int:
@@ -294,7 +202,7 @@ def cmd_experiment(args) -> int:
         console.print(f"report: {out / 'report' / 'summary.md'}")
 
     cfg = _resolve_run(args, experiment_config(args.name))
-    return _launch_command(args, cfg, args.out or Path("runs") / f"{args.name}-s{cfg.run.seed}", report)
+    return _launch_command(args, cfg, Path("runs") / f"{args.name}-s{cfg.run.seed}", report)
 
 
 def cmd_report(args) -> int:
@@ -318,11 +226,46 @@ def cmd_reproduce(args) -> int:
 
     from .experiments import reproduce
 
-    console = Console(stderr=True)
-    return reproduce(args, console)
+    return reproduce(ReproduceOptions.from_args(args), Console(stderr=True))
+
+
+def cmd_sweep(args) -> int:
+    from rich.console import Console
+
+    from .sweep import sweep
+
+    return sweep(SweepOptions.from_args(args), Console(stderr=True))
+
+
+def cmd_robots(args) -> int:
+    from .robots import parse_ids, robots_main
+
+    parse_ids(args.ids, robots=1 << 30)
+    return robots_main(args.connect, args.colony, args.ids, args.idle,
+                       lambda msg: print(f"pega robots: {msg}", file=sys.stderr),
+                       credentials_dir=args.credentials_dir)
+
+
+def cmd_secrets(args) -> int:
+    from .security import ensure_secrets
+
+    s = ensure_secrets(args.out, args.robots)
+    print(f"credentials in {s.dir} (give each process only its own file)")
+    return 0
+
+
+def cmd_monitor(args) -> int:
+    from .monitor import monitor
+
+    return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials)
+
+
+#: Subcommands the launcher runs as processes: their own parsers, so `pega robot --help` works.
+PROCESS_COMMANDS = ("robot", "world")
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of `pega`: parse, run the subcommand's ``func``, map ConfigError to exit 2."""
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "robot":
         from services.robot_node import main as robot_main
@@ -334,48 +277,10 @@ def main(argv: list[str] | None = None) -> int:
         return world_main(argv[1:])
     args = build_parser().parse_args(argv)
     try:
-        if args.command == "run":
-            return cmd_run(args)
-        if args.command == "experiment":
-            return cmd_experiment(args)
-        if args.command == "report":
-            return cmd_report(args)
-        if args.command == "reproduce":
-            return cmd_reproduce(args)
-        if args.command == "robots":
-            from .robots import parse_ids, robots_main
-
-            parse_ids(args.ids, robots=1 << 30)
-            return robots_main(args.connect, args.colony, args.ids, args.idle,
-                               lambda msg: print(f"pega robots: {msg}", file=sys.stderr),
-                               credentials_dir=args.credentials_dir)
-        if args.command == "secrets":
-            from .security import ensure_secrets
-
-            s = ensure_secrets(args.out, args.robots)
-            print(f"credentials in {s.dir} (give each process only its own file)")
-            return 0
-        if args.command == "sweep":
-            from rich.console import Console
-
-            from .sweep import sweep
-
-            if args.density is not None and not args.density > 0:
-                raise ConfigError(f"--density must be > 0, got {args.density}")
-            return sweep(args, Console(stderr=True))
-        if args.command == "monitor":
-            from .monitor import monitor
-
-            return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials)
-        from . import view_cli
-
-        handled = view_cli.run(args)
-        if handled is not None:
-            return handled
+        return args.func(args)
     except ConfigError as exc:
         print(f"pega {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    return 2
 
 
 if __name__ == "__main__":

@@ -8,6 +8,8 @@ from pathlib import Path
 
 from services.config import ColonyConfig, ConfigError, load
 
+from .cli_types import LaunchOptions, ReproduceOptions
+
 EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
 PAPER = ("phototaxis", "avoidance", "seeking", "selection", "triple-manage", "triple-learn")
 EXPERIMENTS = (*PAPER, "learn-all", "selection-cluttered")
@@ -27,11 +29,11 @@ def experiment_config(name: str) -> ColonyConfig:
     return load(path)
 
 
-def reproduce(args, console) -> int:
+def reproduce(args: ReproduceOptions, console) -> int:
     """Run every experiment into <out>/<name> (skipping finished ones), report each, write <out>/README.md."""
     from analysis.report import write_report
 
-    from .cli import run_with_progress
+    from .runner import run_with_progress
 
     names = EXPERIMENTS if not args.only else tuple(n.strip() for n in args.only.split(","))
     unknown = [n for n in names if n not in EXPERIMENTS]
@@ -49,8 +51,10 @@ def reproduce(args, console) -> int:
         cfg = experiment_config(name).with_run(runs=args.runs, generations=args.generations,
                                                transport=args.transport, colony=f"reproduce-{name}")
         t0 = time.perf_counter()
-        args.robots = None
-        summary, interrupted = run_with_progress(cfg, out, args, console)
+        # Each experiment directory is resumable: its finished runs are kept, the rest redone.
+        launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, resume=out if (out / "config.toml").exists()
+                               and not args.force else None)
+        summary, interrupted = run_with_progress(cfg, out, launch, console)
         if interrupted:
             console.print(f"[yellow]interrupted[/] during {name}; run again to resume")
             return 0

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from pega_core.tasks import get_task
 from services.colony import run_into
-from services.config import ColonyConfig, from_dict, to_toml
+from services.config import ColonyConfig, ConfigError, from_dict, to_toml
 from services.inproc import InprocTransport
 from services.records import merge_runs, read_checkpoint, run_dir, write_json_atomic
 
@@ -318,13 +318,14 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
     running for ``out`` are stopped first.
     """
     if secure and (cfg.run.transport != "zenoh" or connect):
-        raise ValueError("--secure needs --transport zenoh and the embedded router (not --connect)")
+        raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
     out.mkdir(parents=True, exist_ok=True)
     cfg_text = to_toml(cfg)
     skip: set[int] = set()
     if resume and (out / "config.toml").exists():
         if (out / "config.toml").read_text() != cfg_text:
-            raise ValueError(f"{out} holds runs of another configuration; cannot resume them")
+            raise ConfigError(f"{out} holds runs of another configuration; cannot resume them "
+                              f"(choose another directory, or --force to start again)")
         skip = finished_runs(out, cfg.run.runs)
         reap_orphans(out)
     (out / "config.toml").write_text(cfg_text)

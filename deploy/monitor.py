@@ -22,7 +22,7 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
     def view_for(n: int) -> ColonyView:
         with lock:
             if "view" not in holder:
-                holder["view"] = ColonyView(n, 0, 1, title=f"colony {colony}")
+                holder["view"] = ColonyView(n, 0, 1, title=f"colony {colony}", width=console.width)
                 ready.set()
             return holder["view"]
 

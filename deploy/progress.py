@@ -7,17 +7,20 @@ import threading
 from rich.console import Group
 from rich.live import Live
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from rich.text import Text
 
 from pega_core.interface import PHASE_NAMES, GenerationRecord
+
+from .report_table import fitted
 
 
 class ColonyView:
     """Aggregates status records and world state (from any thread) and renders them."""
 
     def __init__(self, robots: int, generations: int, runs: int = 1, title: str = "colony",
-                 table: bool = True):
+                 table: bool = True, width: int = 80):
         self.robots, self.generations, self.runs = robots, generations, runs
+        self.width = width
         self.show_table = table and robots <= 32
         self.lock = threading.Lock()
         self.last: dict[int, GenerationRecord] = {}
@@ -48,30 +51,33 @@ class ColonyView:
             self.last = {}
         self.progress.update(self.task, description=f"run {run + 1}/{self.runs}")
 
-    def table(self) -> Table:
+    COLUMNS = [("robot", "right"), ("gen", "right"), ("state", "left"), ("fitness", "right"),
+               ("best", "right"), ("last event", "left"), ("partner", "right"), ("retx", "right")]
+
+    def table(self) -> Group:
+        """The per-robot table under a tick/health heading, stacked to fit ``width``."""
         with self.lock:
             last, state = dict(self.last), dict(self.state)
         phases = {r[0]: r[4] for r in state.get("robots", [])}
         dead = set(state.get("dead", []))
         c = state.get("counters") or {}
         dropped = c.get("dropped") or {}
-        health = (f"deaths {c.get('deaths', 0)}  rejoins {c.get('rejoins', 0)}  "
-                  f"deadlines missed {c.get('deadlines_missed', 0)}  dropped "
-                  + (", ".join(f"{k} {v}" for k, v in sorted(dropped.items())) or "0"))
-        t = Table(title=f"tick {state.get('tick', 0)}  sim {state.get('t_sim', 0):.0f} s  "
-                        f"{state.get('tps', 0):.0f} ticks/s", caption=health, expand=False)
-        for col in ("robot", "gen", "state", "fitness", "best", "last event", "partner", "retx"):
-            t.add_column(col, justify="right" if col in ("gen", "fitness", "best", "retx") else "left")
+        heading = Text(f"tick {state.get('tick', 0)}  sim {state.get('t_sim', 0):.0f} s  "
+                       f"{state.get('tps', 0):.0f} ticks/s", style="bold")
+        health = Text(f"deaths {c.get('deaths', 0)}  rejoins {c.get('rejoins', 0)}  "
+                      f"deadlines missed {c.get('deadlines_missed', 0)}  dropped "
+                      + (", ".join(f"{k} {v}" for k, v in sorted(dropped.items())) or "0"), overflow="fold")
+        rows = []
         for rid in range(self.robots):
             rec = last.get(rid)
             st = "dead" if rid in dead else PHASE_NAMES.get(phases.get(rid, -1), "-")
             if rec is None:
-                t.add_row(str(rid), "0", st, "-", "-", "-", "-", "-")
+                rows.append([str(rid), "0", st, "-", "-", "-", "-", "-"])
             else:
-                t.add_row(str(rid), str(rec.generation + 1), st, f"{rec.fitness:5.1f}",
-                          f"{rec.best_fitness:5.1f}", rec.event,
-                          "-" if rec.partner is None else str(rec.partner), str(rec.retransmits))
-        return t
+                rows.append([str(rid), str(rec.generation + 1), st, f"{rec.fitness:5.1f}",
+                             f"{rec.best_fitness:5.1f}", rec.event,
+                             "-" if rec.partner is None else str(rec.partner), str(rec.retransmits)])
+        return Group(heading, fitted(None, self.COLUMNS, rows, self.width), health, Text(""))
 
     def renderable(self):
         return Group(self.progress, self.table()) if self.show_table else self.progress

@@ -1,9 +1,14 @@
-"""The final summary table printed after `pega run`."""
+"""Terminal tables that fit: the final summary after `pega run`, and the layout helper the live
+progress table shares. At any width from 80 columns up, every header stays readable: a table
+too wide for the terminal is stacked into several narrower ones that repeat the key column."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from rich import box
+from rich.console import Console, Group
+from rich.measure import Measurement
 from rich.table import Table
 
 
@@ -11,18 +16,58 @@ def _f(x, fmt="{:.1f}") -> str:
     return "-" if x is None else fmt.format(x)
 
 
+def _table(title: str | None, columns: list[tuple[str, str]], rows: list[list[str]]) -> Table:
+    t = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False, show_edge=False, collapse_padding=True,
+              expand=False, title_justify="left")
+    for name, justify in columns:
+        t.add_column(name, justify=justify, no_wrap=True)
+    for row in rows:
+        t.add_row(*row)
+    return t
+
+
+def fitted(title: str | None, columns: list[tuple[str, str]], rows: list[list[str]], width: int,
+           console: Console | None = None) -> Group:
+    """One table of ``columns`` (name, justify) if it fits ``width``, else a stack of tables each
+    holding the first (key) column and as many of the others as fit."""
+    console = console or Console(width=width)
+    options = console.options.update(max_width=10_000)  # measure unclamped, compare with width
+
+    def fits(cols: list[int]) -> bool:
+        t = _table(None, [columns[i] for i in cols], [[r[i] for i in cols] for r in rows])
+        return Measurement.get(console, options, t).maximum <= width
+
+    groups: list[list[int]] = [[0]]
+    for i in range(1, len(columns)):
+        if len(groups[-1]) > 1 and not fits(groups[-1] + [i]):
+            groups.append([0])
+        groups[-1].append(i)
+    parts = []
+    for k, cols in enumerate(groups):
+        if k:
+            parts.append("")
+        parts.append(_table(title if k == 0 else None, [columns[i] for i in cols], [[r[i] for i in cols] for r in rows]))
+    return Group(*parts)
+
+
+SUMMARY_COLUMNS = [("run", "right"), ("end", "left"), ("ticks", "right"), ("sim min", "right"),
+                   ("wall s", "right"), ("tick/s", "right"), ("F 1-5", "right"), ("F -5", "right"),
+                   ("best", "right"), ("dead", "right"), ("drop", "right")]
+
+
 def print_summary(summary: dict, out: Path, console) -> None:
-    t = Table(title=f"{summary.get('transport', '')} colony — results in {out}")
-    for col in ("run", "end", "ticks", "sim min", "wall s", "tick/s", "F 1-5", "F -5", "best",
-                "dead", "drop"):
-        t.add_column(col, justify="right", no_wrap=True)
+    """The per-run summary table, its legend and the resume/restart notes, fitted to the console."""
+    rows = []
     for s in summary.get("runs", []):
         dropped = sum((s.get("transport") or {}).get("dropped", {}).values())
-        t.add_row(str(s["run"]), s["end"], str(s["ticks"]), f"{s['t_sim'] / 60:.1f}", f"{s['wall_s']:.1f}",
-                  f"{s['ticks_per_s']:.0f}", _f(s["first5_mean"]), _f(s["last5_mean"]),
-                  _f(s["final_best_mean"]), str(s["world"]["deaths"]), str(dropped))
-    console.print(t)
-    console.print("F 1-5 / F -5: mean fitness of the first / last 5 generations; best: mean final best")
+        rows.append([str(s["run"]), s["end"], str(s["ticks"]), f"{s['t_sim'] / 60:.1f}", f"{s['wall_s']:.1f}",
+                     f"{s['ticks_per_s']:.0f}", _f(s["first5_mean"]), _f(s["last5_mean"]),
+                     _f(s["final_best_mean"]), str(s["world"]["deaths"]), str(dropped)])
+    console.print()
+    console.print(f"[bold]{summary.get('transport', '')} colony[/] — results in {out}", overflow="fold")
+    console.print(fitted(None, SUMMARY_COLUMNS, rows, console.width, console))
+    console.print("F 1-5 / F -5: mean fitness of the first / last 5 generations\n"
+                  "best: mean final best; dead: robots lost; drop: bad messages dropped")
     if summary.get("restarts"):
         console.print(f"robot processes restarted: {summary['restarts']}")
     if summary.get("world_restarts"):

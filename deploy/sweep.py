@@ -16,6 +16,7 @@ from pathlib import Path
 from pega_core.baselines import METHODS
 from services.config import ColonyConfig, ConfigError, load
 
+from .cli_types import SweepOptions
 from .launcher import finished_runs, launch
 
 
@@ -61,7 +62,7 @@ def combo_config(base: ColonyConfig, spec: dict, method: str, size: int) -> Colo
                         density=spec.get("density") or 0.0, colony=f"sweep-{method}-{size}")
 
 
-def sweep(args, console) -> int:
+def sweep(args: SweepOptions, console) -> int:
     """Run (or resume) the sweep described by ``args`` into ``args.out``."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 

@@ -8,34 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli import colony_name, endpoint, nonneg_int
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = None
-    if value is None or not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = None
-    if value is None or not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
-
-
-def _size(text: str) -> tuple[int, int]:
-    w, sep, h = text.lower().partition("x")
-    if sep and w.isdigit() and h.isdigit() and 320 <= int(w) <= 8192 and 200 <= int(h) <= 8192:
-        return int(w), int(h)
-    raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (at least 320x200), got {text!r}")
+from .cli_types import colony_name, endpoint, nonneg_float, nonneg_int, positive_float, window_size
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -46,9 +19,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447",
                    help="the colony's router (default tcp/127.0.0.1:7447)")
     v.add_argument("--colony", type=colony_name, default="default", help="colony name (default 'default')")
-    v.add_argument("--size", type=_size, default=(1100, 700), metavar="WxH", help="window size (default 1100x700)")
-    v.add_argument("--fps", type=_positive_float, default=30.0, help="frame rate cap (default 30)")
-    v.add_argument("--seconds", type=_positive_float, help="close after this many seconds (default: until q)")
+    v.add_argument("--size", type=window_size, default=(1100, 700), metavar="WxH", help="window size (default 1100x700)")
+    v.add_argument("--fps", type=positive_float, default=30.0, help="frame rate cap (default 30)")
+    v.add_argument("--seconds", type=positive_float, help="close after this many seconds (default: until q)")
     v.add_argument("--exit-on-end", action="store_true", help="close when the colony's run ends")
     v.add_argument("--snapshot", type=Path, metavar="PNG", help="save the last frame shown as PNG on exit")
     v.add_argument("--priority", choices=("low", "normal"), default="low",
@@ -56,27 +29,29 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                         "CPU the colony leaves")
     v.add_argument("--report", action="store_true",
                    help="print frames drawn, states received and CPU seconds (one JSON line) on exit")
+    v.set_defaults(func=run)
 
     r = sub.add_parser("replay", help="play a recorded run (pega run --record K), or render it to GIF/PNG",
                        description="Play DIR's recorded state stream in the arena view, or render it "
                                    "headless (--gif / --png-dir; no screen needed).")
     r.add_argument("dir", type=Path, metavar="DIR", help="a run directory (DIR/runs/NNN/states.msgpack)")
     r.add_argument("--run", type=nonneg_int, default=0, help="which run (default 0)")
-    r.add_argument("--speed", type=_positive_float,
+    r.add_argument("--speed", type=positive_float,
                    help="simulated seconds per wall second (window, default 10); with --gif/--png-dir: "
                         "simulated seconds per second of output, one frame per SPEED/FPS s "
                         "(default: every recorded state)")
     out = r.add_mutually_exclusive_group()
     out.add_argument("--gif", type=Path, metavar="OUT.gif", help="render headless into an animated GIF")
     out.add_argument("--png-dir", type=Path, metavar="D", help="render headless into D/frame-NNNNN.png")
-    r.add_argument("--from", dest="t_from", type=_nonneg_float, metavar="T", help="start at simulated second T")
-    r.add_argument("--to", dest="t_to", type=_nonneg_float, metavar="T", help="stop at simulated second T")
-    r.add_argument("--fps", type=_positive_float, help="frames per second (GIF default 10, window 30)")
-    r.add_argument("--size", type=_size, metavar="WxH",
+    r.add_argument("--from", dest="t_from", type=nonneg_float, metavar="T", help="start at simulated second T")
+    r.add_argument("--to", dest="t_to", type=nonneg_float, metavar="T", help="stop at simulated second T")
+    r.add_argument("--fps", type=positive_float, help="frames per second (GIF default 10, window 30)")
+    r.add_argument("--size", type=window_size, metavar="WxH",
                    help="frame size (window default 1100x700, export default 800x500)")
     r.add_argument("--no-panel", action="store_true", help="arena only, no side panel")
     r.add_argument("--title", help="the panel's title (default 'pega  <DIR name>')")
-    r.add_argument("--seconds", type=_positive_float, help="close the window after this many seconds")
+    r.add_argument("--seconds", type=positive_float, help="close the window after this many seconds")
+    r.set_defaults(func=run)
 
 
 def _fail(command: str, message: str) -> int:
@@ -86,8 +61,8 @@ def _fail(command: str, message: str) -> int:
     return 2
 
 
-def run(args: argparse.Namespace) -> int | None:
-    """Run a view subcommand, or return None when ``args`` is not one of them."""
+def run(args: argparse.Namespace) -> int:
+    """Run `pega view` or `pega replay`."""
     if args.command == "view":
         from . import view
 
@@ -97,9 +72,7 @@ def run(args: argparse.Namespace) -> int | None:
                                  low_priority=args.priority == "low")
         except view.WindowError as exc:
             return _fail("view", str(exc)) - 1
-    if args.command == "replay":
-        return _replay(args)
-    return None
+    return _replay(args)
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -1,0 +1,83 @@
+"""Launching one configured colony with live progress: shared by `pega run`, `experiment`, `reproduce`.
+
+``run_with_progress(cfg, out, opts, console)`` returns the merged summary and whether the user
+interrupted; it reads only the typed ``LaunchOptions``, never a parser's namespace.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+from services.config import ColonyConfig, ConfigError
+
+from .cli_types import LaunchOptions
+
+
+def check_out(out: Path, force: bool) -> None:
+    """Refuse to overwrite a run directory unless ``force``."""
+    if (out / "generations.jsonl").exists() and not force:
+        raise ConfigError(f"{out} already holds a run; pass --force to overwrite, choose another --out, "
+                          f"or continue it with --resume {out}")
+
+
+def _remote_ids(cfg: ColonyConfig, opts: LaunchOptions) -> frozenset[int]:
+    if not opts.remote_ids:
+        return frozenset()
+    from .robots import parse_ids
+
+    if cfg.run.transport != "zenoh":
+        raise ConfigError("--remote-ids needs --transport zenoh")
+    return frozenset(parse_ids(opts.remote_ids, cfg.run.robots))
+
+
+def _start_view(cfg: ColonyConfig, out: Path, opts: LaunchOptions) -> tuple[subprocess.Popen, str | None]:
+    """--view: open `pega view` on the colony about to start; (viewer, router endpoint to listen on)."""
+    from services.bus import free_endpoint
+
+    from .launcher import spawn
+
+    if cfg.run.transport != "zenoh":
+        raise ConfigError("--view needs --transport zenoh (the view attaches over the bus)")
+    endpoint = opts.connect or opts.listen or free_endpoint()
+    colony = cfg.run.colony if opts.jobs == 1 else f"{cfg.run.colony}.0"
+    extra = ["--exit-on-end"] if cfg.run.runs == 1 else []
+    viewer = spawn("deploy.cli", ["view", "--connect", endpoint, "--colony", colony, *extra],
+                   out / "logs" / "view.log")
+    return viewer, opts.listen or (None if opts.connect else endpoint)
+
+
+def run_with_progress(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console) -> tuple[dict, bool]:
+    """Launch ``cfg`` into ``out`` with live progress; (merged summary, interrupted?)."""
+    from .launcher import launch, stop_all
+    from .progress import ColonyView
+
+    remote = _remote_ids(cfg, opts)
+    if opts.secure and (cfg.run.transport != "zenoh" or opts.connect):
+        raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
+    view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task,
+                      table=opts.jobs == 1, width=console.width)
+    live = None if opts.quiet else view.live(console)
+    viewer = None
+    try:
+        listen = opts.listen
+        if opts.view:
+            viewer, listen = _start_view(cfg, out, opts)
+        if live:
+            live.start()
+        return launch(cfg, out, listen=listen, connect=opts.connect, jobs=opts.jobs, view=view,
+                      remote_ids=remote, resume=opts.resume is not None, restart_dead=opts.restart_dead,
+                      secure=opts.secure), False
+    except KeyboardInterrupt:
+        return json.loads((out / "summary.json").read_text()), True
+    finally:
+        if live:
+            live.stop()
+            if not console.is_terminal:
+                console.print()  # a non-terminal Live leaves its last line open
+        if viewer is not None:
+            try:
+                viewer.wait(3.0)  # it closes itself on the world's end (--exit-on-end)
+            except subprocess.TimeoutExpired:
+                stop_all([viewer])
