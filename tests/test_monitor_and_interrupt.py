@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -28,8 +29,8 @@ def test_monitor_shows_every_robot_and_changes_no_record(tmp_path, reaper):
         assert colony.wait_run() == 0
     assert mon.returncode == 0, mon.stdout + mon.stderr
     assert "ticks/s" in mon.stdout
-    table_rows = [line for line in mon.stdout.splitlines() if line.startswith("│")]
-    assert {row.split("│")[1].strip() for row in table_rows} >= {"0", "1", "2"}
+    table_rows = [line.split() for line in mon.stdout.splitlines() if re.match(r"\s*\d+\s+\d+\s+\w", line)]
+    assert {row[0] for row in table_rows} >= {"0", "1", "2"}
     assert records(out / "runs" / "000" / "generations.jsonl") == records(tmp_path / "clean" / "generations.jsonl")
 
 

@@ -1,0 +1,152 @@
+"""Every `pega` subcommand, end to end at a small size, through the real CLI entry point.
+
+``COVERS`` maps each test to the subcommands it runs; ``test_every_subcommand_has_an_end_to_end_test``
+fails as soon as a subcommand is added to the parser without one, so a command cannot break
+silently again (as `pega reproduce` once did).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from deploy.cli import build_parser
+from services import bus
+from services.records import read_records
+
+FAST = "[brain]\neval_s = 5.0\nseek_s = 10.0\n[run]\nstate_hz = 20.0\n"
+COVERS: dict[str, tuple[str, ...]] = {}
+
+
+def covers(*commands: str):
+    """Register the decorated test as the end-to-end test of ``commands``."""
+    def mark(fn):
+        COVERS[fn.__name__] = commands
+        return fn
+    return mark
+
+
+def pega(*args, timeout=240, env=None) -> subprocess.CompletedProcess:
+    """Run `python -m deploy.cli ARGS` (the `pega` console script's own ``main``)."""
+    return subprocess.run([sys.executable, "-m", "deploy.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=env)
+
+
+def popen(*args, reaper, env=None) -> subprocess.Popen:
+    """Start `pega ARGS` in the background; its PID goes to ``reaper`` for cleanup."""
+    p = subprocess.Popen([sys.executable, "-m", "deploy.cli", *map(str, args)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=env)
+    reaper.append(p.pid)
+    return p
+
+
+def ok(res: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert "Traceback" not in res.stderr
+    return res
+
+
+@pytest.fixture
+def fast(tmp_path) -> Path:
+    path = tmp_path / "fast.toml"
+    path.write_text(FAST)
+    return path
+
+
+def subcommands() -> set[str]:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return set(sub.choices)
+
+
+def test_every_subcommand_has_an_end_to_end_test():
+    tested = {c for cmds in COVERS.values() for c in cmds}
+    missing = subcommands() - tested
+    assert not missing, f"subcommands with no end-to-end test in tests/test_commands.py: {sorted(missing)}"
+    assert tested <= subcommands(), "a test claims a subcommand that no longer exists"
+
+
+@covers("run", "report", "replay")
+def test_run_report_and_replay(tmp_path, fast):
+    out = tmp_path / "run"
+    ok(pega("run", "--config", fast, "--robots", 2, "--generations", 2, "--transport", "inproc",
+            "--record", 10, "--out", out, "--quiet"))
+    assert len(read_records(out / "generations.jsonl")) == 4
+    rep = ok(pega("report", out))
+    assert "Wilcoxon" in rep.stdout and (out / "report" / "summary.md").exists()
+    gif = tmp_path / "r.gif"
+    res = ok(pega("replay", out, "--gif", gif, "--to", 20, "--size", "320x200"))
+    assert gif.stat().st_size > 0 and "frames" in res.stdout
+
+
+@covers("experiment")
+def test_experiment_runs_and_reports(tmp_path):
+    out = tmp_path / "exp"
+    ok(pega("experiment", "avoidance", "--transport", "inproc", "--runs", 1, "--generations", 2,
+            "--out", out, "--quiet"))
+    assert {r["robot"] for r in read_records(out / "generations.jsonl")} == {0, 1}
+    assert json.loads((out / "report" / "summary.json").read_text())["runs"] == 1
+
+
+@covers("reproduce")
+def test_reproduce_writes_the_overview_and_resumes(tmp_path):
+    out = tmp_path / "paper"
+    ok(pega("reproduce", "--out", out, "--only", "phototaxis,seeking", "--runs", 1, "--generations", 2,
+            "--quiet"))
+    index = json.loads((out / "reproduce.json").read_text())
+    assert set(index) == {"phototaxis", "seeking"}
+    assert "phototaxis" in (out / "README.md").read_text()
+    again = ok(pega("reproduce", "--out", out, "--only", "phototaxis", "--runs", 1, "--generations", 2,
+                    "--quiet"))
+    assert "already done" in again.stderr
+    bad = pega("reproduce", "--out", out, "--only", "juggling")
+    assert bad.returncode == 2 and "juggling" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+@covers("sweep")
+def test_sweep_fills_every_cell(tmp_path):
+    out = tmp_path / "sweep"
+    ok(pega("sweep", "--sizes", "1,2", "--method", "pega", "--runs", 1, "--generations", 2,
+            "--out", out, "--quiet"))
+    assert json.loads((out / "sweep.json").read_text())["sizes"] == [1, 2]
+    for n in (1, 2):
+        assert {r["robot"] for r in read_records(out / "pega" / f"n{n}" / "generations.jsonl")} == set(range(n))
+
+
+@covers("secrets")
+def test_secrets_are_private_files(tmp_path):
+    res = ok(pega("secrets", "--out", tmp_path / "s", "--robots", 2))
+    assert "credentials in" in res.stdout
+    files = sorted((tmp_path / "s" / "secrets").glob("robot-*.json"))
+    assert [f.name for f in files] == ["robot-0.json", "robot-1.json"]
+    assert all(stat.S_IMODE(f.stat().st_mode) == 0o600 for f in files)
+
+
+@covers("robots", "monitor", "view", "robot", "world")
+def test_remote_robot_with_monitor_and_view_attached(tmp_path, fast, reaper):
+    """A zenoh colony (the launcher runs `pega world` and `pega robot`) whose robot 1 is run by
+    `pega robots`; `pega monitor` and `pega view` attach while it waits for that robot."""
+    ep, out = bus.free_endpoint(), tmp_path / "remote"
+    env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
+    world = popen("run", "--config", fast, "--robots", 2, "--generations", 2, "--listen", ep, "--colony", "cmds",
+                  "--remote-ids", 1, "--out", out, "--quiet", reaper=reaper)
+    view = popen("view", "--connect", ep, "--colony", "cmds", "--exit-on-end", "--snapshot",
+                 tmp_path / "v.png", "--priority", "normal", reaper=reaper, env=env)
+    mon = popen("monitor", "--connect", ep, "--colony", "cmds", "--robots", 2, "--seconds", 3, reaper=reaper)
+    robots = ok(pega("robots", "--connect", ep, "--colony", "cmds", "--ids", 1, "--idle", 30))
+    _, err = world.communicate(timeout=240)
+    assert world.returncode == 0, err
+    assert {r["robot"] for r in read_records(out / "generations.jsonl")} == {0, 1}
+    assert "robot" in robots.stderr or robots.stderr == ""
+    mon_out, mon_err = mon.communicate(timeout=60)
+    assert mon.returncode == 0, mon_err
+    assert "colony cmds" in mon_out
+    view.communicate(timeout=60)
+    assert view.returncode == 0 and (tmp_path / "v.png").stat().st_size > 0
