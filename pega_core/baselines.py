@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .config import METHODS  # noqa: F401  (declared with the configuration; re-exported)
 from .operator import mutation_probability
-
-METHODS = ("pega", "single", "random", "pgta")
 
 
 def random_step(n_bits: int, rng: np.random.Generator) -> tuple[np.ndarray, str]:

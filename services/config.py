@@ -7,13 +7,16 @@ for the world and the brains.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import tomllib
+
+import msgspec
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from pega_core.config import BrainConfig
+from pega_core.fields import (Annotated, Count, Literal, Meta, NonNeg, NonNegSeconds, PositiveCount, Seconds,
+                              check, explain)
 from pega_core.tasks import get_task
 from world.config import WorldConfig
 
@@ -26,49 +29,40 @@ class ConfigError(ValueError):
     """A configuration value that cannot be used; the message names it."""
 
 
-#: [run] values and their least allowed value.
-_RUN_AT_LEAST = {"robots": 1, "generations": 1, "runs": 1, "seed": 0, "sim_minutes": 0, "density": 0,
-                 "record_every": 0, "lease_ms": 200, "checkpoint_every": 0, "rejoin_grace_s": 0,
-                 "max_ticks": 0}
-
-
 @dataclass(frozen=True, slots=True)
 class RunConfig:
-    """What to run: task, colony size, length, seeds, transport."""
+    """What to run: task, colony size, length, seeds, transport; each field typed with its range."""
 
     task: str = "phototaxis"
-    robots: int = 2
-    generations: int = 30
-    seed: int = 1
-    runs: int = 1
-    transport: str = "zenoh"
+    robots: PositiveCount = 2
+    generations: PositiveCount = 30
+    seed: Annotated[int, Meta(ge=0, le=2**63 - 1)] = 1
+    runs: PositiveCount = 1
+    transport: Literal[TRANSPORTS] = "zenoh"
     colony: str = "default"
-    tick_s: float = 0.1
-    state_hz: float = 30.0
-    record_every: int = 0
-    sim_minutes: float = 0.0
-    density: float = 0.0
-    join_timeout_s: float = 60.0
-    lease_ms: int = 1500
-    max_ticks: int = 0
-    checkpoint_every: int = 0
-    orphan_timeout_s: float = 30.0
-    rejoin_grace_s: float = 10.0
+    tick_s: Seconds = 0.1
+    state_hz: Annotated[float, Meta(ge=0, le=1000)] = 30.0  # 0: no live state
+    record_every: Count = 0
+    sim_minutes: NonNegSeconds = 0.0
+    density: NonNeg = 0.0
+    join_timeout_s: Seconds = 60.0
+    lease_ms: Annotated[int, Meta(ge=200, le=3_600_000)] = 1500
+    max_ticks: Count = 0
+    checkpoint_every: Count = 0
+    orphan_timeout_s: Seconds = 30.0
+    rejoin_grace_s: NonNegSeconds = 10.0
+    #: Wall seconds a robot may take to answer one sense before it is treated as dead (a stuck
+    #: robot must not stall the colony); it rejoins like a robot back from a partition.
+    act_timeout_s: Seconds = 5.0
 
     def validate(self) -> None:
-        for name, low in _RUN_AT_LEAST.items():
-            if getattr(self, name) < low:
-                raise ConfigError(f"run.{name} must be >= {low}, got {getattr(self, name)}")
-        for name in ("tick_s", "orphan_timeout_s"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"run.{name} must be > 0, got {getattr(self, name)}")
-        if self.transport not in TRANSPORTS:
-            raise ConfigError(f"run.transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
+        """Raise ConfigError naming the first bad value."""
         try:
+            check(self, "run")
             get_task(self.task)
             check_colony(self.colony)
         except ValueError as exc:
-            raise ConfigError(f"run: {exc}") from None
+            raise ConfigError(str(exc) if str(exc).startswith("run.") else f"run: {exc}") from None
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,37 +116,27 @@ SECTIONS = {"run": RunConfig, "world": WorldConfig, "brain": BrainConfig}
 DERIVED = {"world": {"tick_s"}, "brain": {"task", "generations", "tick_s"}}
 
 
-def _coerce(section: str, f: dataclasses.Field, value):
-    want = type(f.default)
-    if want is tuple:
-        if type(value) is not list or any(type(v) is not str for v in value):
-            raise ConfigError(f"{section}.{f.name} must be a list of strings, got {value!r}")
-        return tuple(value)
-    if want is float and type(value) is int:
-        return float(value)
-    if type(value) is not want:
-        raise ConfigError(f"{section}.{f.name} must be {want.__name__}, got {value!r}")
-    return value
+def _section(section: str, cls, given: dict):
+    """One [section] table as its typed dataclass; unknown or derived keys are errors."""
+    known = {f.name for f in fields(cls)} - DERIVED.get(section, set())
+    for key in given:
+        if key not in known:
+            hint = " (set it in [run])" if key in DERIVED.get(section, ()) else ""
+            raise ConfigError(f"unknown config key {section}.{key}{hint}")
+    try:
+        return msgspec.convert(given, cls)
+    except msgspec.ValidationError as exc:
+        raise ConfigError(explain(exc, cls, section, given)) from None
 
 
 def from_dict(data: dict) -> ColonyConfig:
     """Build and validate a config from parsed TOML; unknown sections or keys are errors."""
-    parts = {}
     for section, value in data.items():
         if section not in SECTIONS:
             raise ConfigError(f"unknown config section [{section}]; known: {', '.join(SECTIONS)}")
         if not isinstance(value, dict):
             raise ConfigError(f"config section [{section}] must be a table")
-    for section, cls in SECTIONS.items():
-        given = dict(data.get(section, {}))
-        known = {f.name: f for f in fields(cls)}
-        kwargs = {}
-        for key, value in given.items():
-            if key not in known or key in DERIVED.get(section, ()):
-                hint = " (set it in [run])" if key in DERIVED.get(section, ()) else ""
-                raise ConfigError(f"unknown config key {section}.{key}{hint}")
-            kwargs[key] = _coerce(section, known[key], value)
-        parts[section] = cls(**kwargs)
+    parts = {section: _section(section, cls, data.get(section, {})) for section, cls in SECTIONS.items()}
     return ColonyConfig(**parts).resolved()
 
 
