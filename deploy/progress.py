@@ -58,7 +58,7 @@ class ColonyView:
         """The per-robot table under a tick/health heading, stacked to fit ``width``."""
         with self.lock:
             last, state = dict(self.last), dict(self.state)
-        phases = {r[0]: r[4] for r in state.get("robots", [])}
+        phases = {r.id: r.phase for r in state.get("robots", [])}
         dead = set(state.get("dead", []))
         c = state.get("counters") or {}
         dropped = c.get("dropped") or {}

@@ -18,6 +18,7 @@ import numpy as np
 from pega_core.interface import Command, GenerationRecord, Phase, Sense
 from pega_core.seeds import world_rng
 from world import World
+from schemas.messages import RobotRow
 from world.faults import faults_by_robot
 
 from .config import ColonyConfig
@@ -203,7 +204,7 @@ def run_colony(
 def _state(world: World, run: int, t0: float, finished: set[int], transport: Transport) -> dict:
     snap = world.snapshot()
     wall = time.perf_counter() - t0
-    snap.update(run=run, t_sim=round(world.tick * world.cfg.tick_s, 3),
+    snap.update(robots=[RobotRow(*row) for row in snap["robots"]], run=run, t_sim=round(world.tick * world.cfg.tick_s, 3),
                 tps=round(world.tick / wall, 1) if wall > 0 else 0.0,
                 dead=sorted(set(world.robot_ids) - world.alive), done=sorted(finished),
                 counters=transport.counters())

@@ -8,6 +8,8 @@ from pathlib import Path
 
 from pega_core.interface import GenerationRecord
 
+from schemas.messages import encoder
+
 from .wire import record_to_dict
 
 WALL_FIELDS = ("pid",)  # of a record: differ between equal runs
@@ -62,13 +64,11 @@ class StateRecorder(_AppendFile):
     """Appends state snapshots to a msgpack stream (``states.msgpack``)."""
 
     def __init__(self, path: Path, keep_bytes: int | None = None):
-        import msgpack
-
         super().__init__(path, keep_bytes)
-        self._packer = msgpack.Packer(use_bin_type=True)
+        self._encode = encoder.encode
 
     def write(self, snapshot: dict) -> None:
-        self._append(self._packer.pack(snapshot))
+        self._append(self._encode(snapshot))
 
 
 CHECKPOINT = "checkpoint.msgpack"

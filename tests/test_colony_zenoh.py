@@ -54,7 +54,7 @@ def test_killed_robot_is_dropped_and_colony_finishes_without_losing_records(tmp_
 def _garbage(n_bits: int) -> list[tuple[str, bytes]]:
     good_status = {"run": 0, "robot": 1, "pid": 1, "generation": 0, "t_sim": 1.0, "fitness": 50.0,
                    "best_fitness": 50.0, "bits": "0" * n_bits, "best_bits": "0" * n_bits,
-                   "partner": None, "event": "none", "seek_s": None}
+                   "partner": None, "event": "none", "seek_s": None, "retransmits": 0, "frames_bad": 0}
 
     def act(**over):
         base = {"r": 1, "t": -1, "a": 0, "b": False, "x": None, "p": 0, "s": None}

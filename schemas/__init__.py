@@ -1,0 +1,1 @@
+"""schemas: every message and run-directory schema, typed and validated by msgspec; no I/O, no bus."""
