@@ -425,7 +425,13 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="shorter runs (a smoke test, noisier numbers)")
     p.add_argument("--json", metavar="FILE", help="also write the numbers as JSON to FILE")
+    p.add_argument("--codec", action="store_true", help="only the per-message codec cost (bench/codec.py)")
     args = p.parse_args(argv)
+    if args.codec:
+        import codec
+
+        print(codec.render(codec.measure()))
+        return 0
 
     def on_term(*_):
         raise KeyboardInterrupt
