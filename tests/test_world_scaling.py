@@ -1,4 +1,5 @@
-"""The world's vectorised fast path (world/sim.py) against its scalar definitions.
+"""The world's vectorised fast path (world/sensors_vector.py) against its scalar definitions
+(world/sensors_scalar.py).
 
 Large colonies take every sensor reading and IR link from numpy arrays (pymunk.batch poses, k-d
 tree pairs, analytic ray casts); small ones (<= World.scalar_max live robots) from the scalar
@@ -18,6 +19,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
+import world.sensors_vector as vec
 import world.sim as sim
 from pega_core.interface import Action, Command
 from world import World, WorldConfig
@@ -38,14 +40,14 @@ def fast_vs_scalar(w: World, max_sources: int = 60) -> None:
     from every live robot as a transmitter, or from ``max_sources`` of them)."""
     w.scalar_max = 0
     fast = {i: _readings(s) for i, s in w.senses().items()}
-    assert fast == w._senses_scalar()
+    assert fast == w.scalar.readings()
     for i, s in fast.items():
         assert all(type(v) is bool for k, v in enumerate(s) if k != 2) and type(s[2]) is int
-    P, A, _ = w._read_poses()
+    P, A, _ = w.vector.read_poses()
     sources = sorted(w.alive)[::max(1, len(w.alive) // max_sources)]
-    links = w._fast_links(w._geometry(P), A, sources)
+    links = w.vector.links(w.vector.neighbours(P), A, sources)
     for src in sources:
-        want = {j for j in w.alive if j != src and w._dist(src, j) < w.cfg.link_range and w.linked(src, j)}
+        want = {j for j in w.alive if j != src and w.scalar.dist(src, j) < w.cfg.link_range and w.linked(src, j)}
         assert links[src] == want, f"links of {src}"
 
 
@@ -116,7 +118,7 @@ def test_fast_path_matches_scalar_on_placed_scenes(seed):
 def test_fast_path_with_a_huge_margin_goes_through_the_exact_fallbacks(monkeypatch):
     """EPS = 4 cm: most decisions are 'too close to call' and retaken by the scalar definitions;
     the readings must not change, and every fallback must have been used."""
-    monkeypatch.setattr(sim, "EPS", 0.04)
+    monkeypatch.setattr(vec, "EPS", 0.04)
     w = World(WorldConfig(), 40, np.random.default_rng(4))
     w.scalar_max = 0
     rng = np.random.default_rng(5)

@@ -1,0 +1,127 @@
+"""The scalar sensors: the definition of every reading, one robot or pair at a time.
+
+Each reading is an exact pymunk query on the bodies' current poses (ray casts, segment queries,
+arbiters) or plain ``math`` on them. This is the reference the vectorised path
+(``world.sensors_vector``) must agree with, and the fallback it asks for every decision too close
+to call; the world uses it directly for small colonies.
+
+Contract: ``ScalarSensors`` reads, never writes. It holds the world's containers by reference
+(space, bodies, shapes, commands, alive), which the world mutates in place and never rebinds;
+pymunk's queries read the shapes' cached positions, so a body moved by hand must be followed by
+``space.reindex_shapes_for_body``. Beacons are read from ``commands[j].beacon``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from pega_core.interface import Command, Quadrant
+
+from .config import WorldConfig
+from .geometry import SEEN_BY_IR, wrap
+
+
+class ScalarSensors:
+    """Exact, per-robot sensor readings of one world."""
+
+    def __init__(self, cfg: WorldConfig, space: pymunk.Space, bodies: list[pymunk.Body],
+                 shapes: list[pymunk.Circle], commands: dict[int, Command], alive: set[int],
+                 light: tuple[float, float]):
+        self.cfg, self.space, self.bodies, self.shapes = cfg, space, bodies, shapes
+        self.commands, self.alive, self.light = commands, alive, light
+        a, c = math.radians(cfg.ir_angle_deg), math.radians(cfg.ir_cone_deg)
+        self.ir_rays = ((a - c, a, a + c), (-a + c, -a, -a - c))  # relative angles, left / right
+        self._ir_filters = [pymunk.ShapeFilter(group=i + 1, mask=SEEN_BY_IR) for i in range(len(bodies))]
+
+    def pose(self, i: int) -> tuple[float, float, float]:
+        """Robot i's x, y and heading in [-pi, pi)."""
+        b = self.bodies[i]
+        return float(b.position.x), float(b.position.y), float(wrap(b.angle))
+
+    def bearing(self, i: int, x: float, y: float) -> float:
+        """Angle of point (x, y) seen from robot i, relative to its heading (+ = left)."""
+        b = self.bodies[i]
+        return wrap(math.atan2(y - b.position.y, x - b.position.x) - b.angle)
+
+    def ir_side(self, i: int, side: int) -> bool:
+        """One IR sensor (0 = left, 1 = right): any of its three rays meets something nearer
+        than the threshold from the robot's surface (the lamp is not seen)."""
+        cfg, b = self.cfg, self.bodies[i]
+        reach = cfg.robot_radius + cfg.ir_range
+        pos, angle = b.position, b.angle  # read once: each access crosses into pymunk
+        for rel in self.ir_rays[side]:
+            a = angle + rel
+            end = (pos.x + reach * math.cos(a), pos.y + reach * math.sin(a))
+            hit = self.space.segment_query_first(pos, end, 0.0, self._ir_filters[i])
+            if hit is not None and hit.alpha * reach - cfg.robot_radius < cfg.ir_threshold:
+                return True
+        return False
+
+    def ir(self, i: int) -> tuple[bool, bool]:
+        """Robot i's left and right IR."""
+        return self.ir_side(i, 0), self.ir_side(i, 1)
+
+    def clear_line(self, i: int, j: int) -> bool:
+        """Nothing but robots i and j lies on the segment between their centres."""
+        hits = self.space.segment_query(self.bodies[i].position, self.bodies[j].position, 0.0,
+                                        pymunk.ShapeFilter(mask=SEEN_BY_IR))
+        return all(h.shape is self.shapes[i] or h.shape is self.shapes[j] for h in hits)
+
+    def dist(self, i: int, j: int) -> float:
+        """Distance between the centres of robots i and j."""
+        return float((self.bodies[i].position - self.bodies[j].position).length)
+
+    def beacon_cones(self, i: int, j: int) -> tuple[bool, bool]:
+        """Robot j's beacon (if on and in range) in robot i's left / right cone; no line of sight."""
+        cfg = self.cfg
+        if j == i or not self.commands[j].beacon or self.dist(i, j) > cfg.beacon_range:
+            return False, False
+        centre, half = math.radians(cfg.beacon_centre_deg), math.radians(cfg.beacon_half_deg)
+        pj = self.bodies[j].position
+        rel = self.bearing(i, pj.x, pj.y)
+        return abs(rel - centre) <= half, abs(rel + centre) <= half
+
+    def beacons(self, i: int) -> tuple[bool, bool]:
+        """Robot i's left and right beacon sensors: a live beacon in the cone and in sight."""
+        left = right = False
+        for j in self.alive:
+            in_left, in_right = self.beacon_cones(i, j)
+            if (in_left or in_right) and self.clear_line(i, j):
+                left, right = left or in_left, right or in_right
+        return left, right
+
+    def linked(self, i: int, j: int) -> bool:
+        """An IR link holds between i and j: range, mutual facing and line of sight."""
+        cfg = self.cfg
+        if self.dist(i, j) >= cfg.link_range:
+            return False
+        facing = math.radians(cfg.link_facing_deg)
+        pi, pj = self.bodies[i].position, self.bodies[j].position
+        if abs(self.bearing(i, pj.x, pj.y)) > facing or abs(self.bearing(j, pi.x, pi.y)) > facing:
+            return False
+        return self.clear_line(i, j)
+
+    def light_quadrant(self, i: int) -> int:
+        """The quadrant of robot i's body the lamp lies in."""
+        rel = self.bearing(i, *self.light)
+        q = math.pi / 4
+        if -q <= rel < q:
+            return Quadrant.FRONT
+        if q <= rel < 3 * q:
+            return Quadrant.LEFT
+        if -3 * q <= rel < -q:
+            return Quadrant.RIGHT
+        return Quadrant.BACK
+
+    def bumper(self, i: int) -> bool:
+        """Robot i touches something: it has an arbiter (a contact of the last physics substep)."""
+        hit = []
+        self.bodies[i].each_arbiter(lambda arb: hit.append(1))
+        return bool(hit)
+
+    def readings(self) -> dict[int, tuple]:
+        """Every live robot's (ir_l, ir_r, light, bumper, beacon_l, beacon_r), by id (no side effects)."""
+        return {i: (*self.ir(i), int(self.light_quadrant(i)), self.bumper(i), *self.beacons(i))
+                for i in sorted(self.alive)}

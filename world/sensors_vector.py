@@ -1,0 +1,423 @@
+"""The vectorised path: every robot's readings, IR links and motors as numpy array operations.
+
+Poses are read in one call (``pymunk.batch``), candidate pairs come from a k-d tree of the robot
+centres and of the box centres (``world.geometry.neighbours``), and bearings, cones, ranges, ray
+casts (ray vs circle, ray vs axis-aligned box or wall) and line-of-sight tests are array
+operations. Per loop it costs O(N) plus the pairs within the longest range (about 7 per robot at
+2 robots per m²).
+
+Contract: the same decisions as ``world.sensors_scalar``, bit for bit. Every vectorised decision
+is a comparison of a computed quantity with a threshold (a distance with a range, a bearing with a
+cone edge, a ray's hit distance with the IR threshold...). numpy may round differently from
+pymunk / ``math`` (SIMD atan2, hypot...), by ~1e-15; so a decision is taken from the vectorised
+value only when it is further than ``EPS`` (1e-9 m or rad) from its threshold, and otherwise
+recomputed by the scalar definition (counted in ``fast_stats``). A disagreement would need a numpy
+error above 1e-9.
+
+Motors: the velocities of one loop are the same in all its substeps (turns are on the spot and
+the bodies have infinite moment, so a FORWARD body's angle cannot change within the loop); they
+are computed once per loop with ``math.cos``/``math.sin`` as the scalar code does, and written to
+pymunk before each substep with ``pymunk.batch.set_space_bodies``.
+
+Bumper: a robot's arbiters (``Body.each_arbiter``) are the contacts of the last substep, i.e. of
+the poses at the end of the last ``step()``. While the bodies still stand where that step left
+them, a contact is a geometric fact of those poses (centre distances against the radii), taken
+from the arrays with the same ``EPS`` rule (``each_arbiter`` for the undecided few); once a body
+was moved by hand (tests place bodies directly), before the first step and after
+``forget_contacts`` (the world calls it after a scalar step and a revive: a body that was static
+has no arbiters with static shapes), ``each_arbiter`` answers for every robot.
+
+Caches (batch buffers, k-d trees, the last neighbour structure, the contact poses) are owned by
+``VectorSensors``, left out of its pickle and rebuilt on load (body ids are addresses, buffers and
+trees do not pickle, a restored space has no arbiters yet).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk.batch as pmb
+from scipy.spatial import cKDTree
+
+from pega_core.interface import Action, Quadrant
+
+from .arena import Box
+from .geometry import WALL_R, Neighbours, expand, neighbours, segment_hits_rect, wall_rects, wrap_np
+from .sensors_scalar import ScalarSensors
+
+EPS = 1e-9  # decisions nearer than this to their threshold go to the scalar definition
+_PAD = 1e-6  # candidate searches reach this much further than any threshold
+_POSE = pmb.BodyFields.BODY_ID | pmb.BodyFields.ANGLE | pmb.BodyFields.POSITION
+_MOTOR = pmb.BodyFields.VELOCITY | pmb.BodyFields.ANGULAR_VELOCITY
+
+
+def _ang_eps(a: np.ndarray) -> np.ndarray:
+    """Margin for an angle computed from a (possibly large, unwrapped) heading a."""
+    return EPS + 1e-13 * np.abs(a)
+
+
+class VectorSensors:
+    """The vectorised readings, links and motors of one world, with their caches."""
+
+    _TRANSIENT = ("_pose_buf", "_motor_buf", "_motor", "_box_tree", "_geo", "_contact_P",
+                  "_id_order", "_ids_sorted")
+
+    def __init__(self, scalar: ScalarSensors, boxes: list[Box]):
+        self.scalar = scalar  # the definitions: the world's state and the exact fallbacks
+        cfg = self.cfg = scalar.cfg
+        lay = pmb.get_body_layout(_POSE)
+        self._pose_stride = lay.float_stride
+        self._pose_ang = lay[pmb.BodyFields.ANGLE][0]
+        self._pose_pos = lay[pmb.BodyFields.POSITION][0]
+        mlay = pmb.get_body_layout(_MOTOR)
+        self._motor_stride = mlay.float_stride
+        self._motor_vel = mlay[pmb.BodyFields.VELOCITY][0]
+        self._motor_ang = mlay[pmb.BodyFields.ANGULAR_VELOCITY][0]
+        r = cfg.robot_radius
+        self._ir_len = r + cfg.ir_threshold  # a ray triggers when it meets something this near the centre
+        self._rel = np.array(scalar.ir_rays[0] + scalar.ir_rays[1])
+        self._boxes = np.array([[b.x, b.y, b.half] for b in boxes], dtype=float).reshape(-1, 3)
+        box_r = float(self._boxes[:, 2].max()) * math.sqrt(2) if len(boxes) else 0.0
+        far = max(cfg.beacon_range, cfg.link_range, self._ir_len)
+        self._reach = max(far, self._ir_len + r, 2 * r) + r + _PAD
+        self._box_reach = max(far, self._ir_len, r) + box_r + _PAD
+        # walls as rectangles: inside the capsule (inner) and around it (outer); segments for distances
+        self._wall_inner, self._wall_outer, self._wall_seg = wall_rects(cfg.arena_w, cfg.arena_h)
+        self.fast_stats = {"ir_exact": 0, "beacon_exact": 0, "los_exact": 0, "link_exact": 0,
+                           "light_exact": 0, "bumper_exact": 0}
+        self._init_buffers()
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k not in self._TRANSIENT}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._init_buffers()
+
+    def _init_buffers(self) -> None:
+        """What this path derives from the live objects (rebuilt after a restore)."""
+        ids = np.array([b.id for b in self.scalar.bodies], dtype=np.uintp)
+        self._id_order = np.argsort(ids, kind="stable")
+        self._ids_sorted = ids[self._id_order]
+        self._pose_buf = pmb.Buffer()
+        self._motor_buf = pmb.Buffer()
+        self._motor = np.zeros(0)
+        self._box_tree = cKDTree(self._boxes[:, :2]) if len(self._boxes) else None
+        self._geo: Neighbours | None = None
+        self._contact_P: np.ndarray | None = None  # positions the arbiters describe (end of last step)
+
+    def forget_contacts(self) -> None:
+        """The arbiters no longer describe this path's last step: bumpers ask each_arbiter."""
+        self._contact_P = None
+
+    def read_poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions (N, 2) and raw angles (N,) of every robot body, by robot id, and the robot id
+        of each record in pymunk's body order (-1 for other bodies)."""
+        buf = self._pose_buf
+        buf.clear()
+        pmb.get_space_bodies(self.scalar.space, _POSE, buf)
+        ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
+        fl = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, self._pose_stride)
+        n = len(self.scalar.bodies)
+        k = np.minimum(np.searchsorted(self._ids_sorted, ids), max(n - 1, 0))
+        is_robot = (self._ids_sorted[k] == ids) if n else np.zeros(len(ids), bool)
+        order = np.where(is_robot, self._id_order[k] if n else -1, -1)
+        P = np.empty((n, 2))
+        A = np.empty(n)
+        rows = order[is_robot]
+        P[rows] = fl[is_robot, self._pose_pos:self._pose_pos + 2]
+        A[rows] = fl[is_robot, self._pose_ang]
+        return P, A, order
+
+    def neighbours(self, P: np.ndarray) -> Neighbours:
+        """The Neighbours of positions P within the longest range (cached for unchanged P)."""
+        g = self._geo
+        if g is None or not np.array_equal(g.P, P):
+            g = self._geo = neighbours(P, self._reach, self._box_tree, self._box_reach)
+        return g
+
+    def _alive_mask(self) -> np.ndarray:
+        """Which robot ids are alive, as a boolean array by id."""
+        m = np.zeros(len(self.scalar.bodies), dtype=bool)
+        m[list(self.scalar.alive)] = True
+        return m
+
+    def readings(self, ids: list[int]) -> list[list]:
+        """Columns ir_l, ir_r, light, bumper, beacon_l, beacon_r of the live robots ``ids`` (sorted)."""
+        P, A, _ = self.read_poses()
+        g = self.neighbours(P)
+        alive = self._alive_mask()
+        ir_l, ir_r = self._ir(g, A, alive)
+        be_l, be_r = self._beacons(g, A, alive, ids)
+        light = self._light(P, A, alive)
+        bump = self._bumper(g, alive)
+        k = np.asarray(ids)
+        return [c[k].tolist() for c in (ir_l, ir_r, light, bump, be_l, be_r)]
+
+    def _ir(self, g: Neighbours, A: np.ndarray, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Left and right IR of every robot (only live ones are meaningful)."""
+        n, r, L = len(A), self.cfg.robot_radius, self._ir_len
+        rel = self._rel
+        hits_yes, hits_amb = [], []  # flat indices robot * 6 + ray
+        # other robots (live or dead): ray vs circle
+        m = (g.d < L + r + _PAD) & alive[g.src]
+        if m.any():
+            i = g.src[m]
+            cx, cy = g.dx[m][:, None], g.dy[m][:, None]
+            ang = A[i][:, None] + rel[None, :]
+            ux, uy = np.cos(ang), np.sin(ang)
+            proj = cx * ux + cy * uy
+            t = np.clip(proj, 0.0, max(L - EPS, 0.0))
+            d2 = (cx - t * ux) ** 2 + (cy - t * uy) ** 2
+            y = d2 < max(r - EPS, 0.0) ** 2
+            t = np.clip(proj, 0.0, L + EPS)
+            d2 = (cx - t * ux) ** 2 + (cy - t * uy) ** 2
+            a = (d2 <= (r + EPS) ** 2) & ~y
+            flat = i[:, None] * 6 + np.arange(6)
+            hits_yes.append(flat[y])
+            hits_amb.append(flat[a])
+        # boxes and walls: ray vs rectangle
+        P = g.P
+        cand_i, rects_in, rects_out = [], [], []
+        if len(g.box_src):
+            bm = (g.box_d <= L + self._boxes[g.box_id, 2] * math.sqrt(2) + _PAD) & alive[g.box_src]
+            bi, bb = g.box_src[bm], self._boxes[g.box_id[bm]]
+            rect = np.stack([bb[:, 0] - bb[:, 2], bb[:, 0] + bb[:, 2], bb[:, 1] - bb[:, 2], bb[:, 1] + bb[:, 2]], 1)
+            cand_i.append(bi)
+            rects_in.append(rect)
+            rects_out.append(rect)
+        near = L + WALL_R + _PAD
+        w, h = self.cfg.arena_w, self.cfg.arena_h
+        for k, close in enumerate((P[:, 1] < near, P[:, 0] > w - near, P[:, 1] > h - near, P[:, 0] < near)):
+            wi = np.flatnonzero(close & alive)
+            if len(wi):
+                cand_i.append(wi)
+                rects_in.append(np.repeat(self._wall_inner[k:k + 1], len(wi), 0))
+                rects_out.append(np.repeat(self._wall_outer[k:k + 1], len(wi), 0))
+        if cand_i:
+            i = np.concatenate(cand_i)
+            ri, ro = np.concatenate(rects_in), np.concatenate(rects_out)
+            ang = A[i][:, None] + rel[None, :]
+            ux, uy = np.cos(ang), np.sin(ang)
+            px, py = P[i, 0][:, None], P[i, 1][:, None]
+            y = segment_hits_rect(px, py, ux, uy, max(L - EPS, 0.0), (ri[:, 0] + EPS)[:, None], (ri[:, 1] - EPS)[:, None],
+                                  (ri[:, 2] + EPS)[:, None], (ri[:, 3] - EPS)[:, None])
+            a = segment_hits_rect(px, py, ux, uy, L + EPS, (ro[:, 0] - EPS)[:, None], (ro[:, 1] + EPS)[:, None],
+                                  (ro[:, 2] - EPS)[:, None], (ro[:, 3] + EPS)[:, None]) & ~y
+            flat = i[:, None] * 6 + np.arange(6)
+            hits_yes.append(flat[y])
+            hits_amb.append(flat[a])
+        yes = np.zeros(n * 6, dtype=bool)
+        amb = np.zeros(n * 6, dtype=bool)
+        if hits_yes:
+            yes[np.concatenate(hits_yes)] = True
+            amb[np.concatenate(hits_amb)] = True
+        yes, amb = yes.reshape(n, 6), amb.reshape(n, 6)
+        out = []
+        for side, cols in enumerate((slice(0, 3), slice(3, 6))):
+            s_yes = yes[:, cols].any(1)
+            s_amb = amb[:, cols].any(1) & ~s_yes & alive
+            for i in np.flatnonzero(s_amb).tolist():
+                self.fast_stats["ir_exact"] += 1
+                s_yes[i] = self.scalar.ir_side(i, side)
+            out.append(s_yes)
+        return out[0], out[1]
+
+    def _clear(self, g: Neighbours, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Line of sight for each pair (a[k], b[k]) of robots within the longest range: nothing but
+        the two robots on the segment between their centres (boxes, walls and other robots, live or
+        dead, block; the lamp does not)."""
+        npairs = len(a)
+        if npairs == 0:
+            return np.zeros(0, dtype=bool)
+        r, P = self.cfg.robot_radius, g.P
+        ax, ay = P[a, 0], P[a, 1]
+        Dx, Dy = P[b, 0] - ax, P[b, 1] - ay
+        len2 = Dx * Dx + Dy * Dy
+        blocked = np.zeros(npairs, dtype=bool)
+        amb = len2 == 0.0
+        # other robots: distance from their centre to the segment
+        own, pos = expand(g.indptr, a)
+        keep = g.dst[pos] != b[own]
+        own, pos = own[keep], pos[keep]
+        if len(own):
+            wx, wy = g.dx[pos], g.dy[pos]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = np.clip((wx * Dx[own] + wy * Dy[own]) / len2[own], 0.0, 1.0)
+            d2 = (wx - t * Dx[own]) ** 2 + (wy - t * Dy[own]) ** 2
+            y = d2 < max(r - EPS, 0.0) ** 2
+            u = (d2 <= (r + EPS) ** 2) & ~y
+            blocked |= np.bincount(own[y], minlength=npairs) > 0
+            amb |= np.bincount(own[u], minlength=npairs) > 0
+        # boxes near a
+        own, pos = expand(g.box_indptr, a)
+        if len(own):
+            bb = self._boxes[g.box_id[pos]]
+            x0, x1, y0, y1 = bb[:, 0] - bb[:, 2], bb[:, 0] + bb[:, 2], bb[:, 1] - bb[:, 2], bb[:, 1] + bb[:, 2]
+            px, py, ux, uy = ax[own], ay[own], Dx[own], Dy[own]
+            y = segment_hits_rect(px, py, ux, uy, 1.0, x0 + EPS, x1 - EPS, y0 + EPS, y1 - EPS)
+            u = segment_hits_rect(px, py, ux, uy, 1.0, x0 - EPS, x1 + EPS, y0 - EPS, y1 + EPS) & ~y
+            blocked |= np.bincount(own[y], minlength=npairs) > 0
+            amb |= np.bincount(own[u], minlength=npairs) > 0
+        # walls: only a centre within the walls' radius of the boundary could see one
+        lo = WALL_R + EPS
+        w, h = self.cfg.arena_w, self.cfg.arena_h
+        for k in (a, b):
+            x, y = P[k, 0], P[k, 1]
+            amb |= (x < lo) | (x > w - lo) | (y < lo) | (y > h - lo)
+        clear = ~blocked
+        for k in np.flatnonzero(amb & ~blocked).tolist():
+            self.fast_stats["los_exact"] += 1
+            clear[k] = self.scalar.clear_line(int(a[k]), int(b[k]))
+        return clear
+
+    def _beacons(self, g: Neighbours, A: np.ndarray, alive: np.ndarray,
+                 ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Left and right beacon sensors of every robot (ScalarSensors.beacons, vectorised)."""
+        cfg = self.cfg
+        n = len(A)
+        left, right = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        cmds = self.scalar.commands
+        on = np.fromiter((bool(cmds[i].beacon) for i in ids), dtype=bool, count=len(ids))
+        if not on.any():
+            return left, right
+        beacon = np.zeros(n, dtype=bool)
+        beacon[np.asarray(ids)[on]] = True
+        rng = cfg.beacon_range
+        m = alive[g.src] & beacon[g.dst] & (g.d <= rng + _PAD)
+        src, dst, d = g.src[m], g.dst[m], g.d[m]
+        dx, dy = g.dx[m], g.dy[m]
+        centre, half = math.radians(cfg.beacon_centre_deg), math.radians(cfg.beacon_half_deg)
+        rel = wrap_np(np.arctan2(dy, dx) - A[src])
+        e = _ang_eps(A[src])
+        dl, dr = np.abs(rel - centre), np.abs(rel + centre)
+        in_l = (dl <= half) & (d <= rng)
+        in_r = (dr <= half) & (d <= rng)
+        amb = (np.abs(d - rng) <= EPS) | (np.abs(dl - half) <= e) | (np.abs(dr - half) <= e)
+        amb |= np.abs(np.abs(rel) - math.pi) <= e
+        for k in np.flatnonzero(amb).tolist():
+            self.fast_stats["beacon_exact"] += 1
+            in_l[k], in_r[k] = self.scalar.beacon_cones(int(src[k]), int(dst[k]))
+        seen = np.flatnonzero(in_l | in_r)
+        clear = self._clear(g, src[seen], dst[seen])
+        ok = seen[clear]
+        left[src[ok[in_l[ok]]]] = True
+        right[src[ok[in_r[ok]]]] = True
+        return left, right
+
+    def _light(self, P: np.ndarray, A: np.ndarray, alive: np.ndarray) -> np.ndarray:
+        """Every robot's light quadrant (ScalarSensors.light_quadrant, vectorised)."""
+        lx, ly = self.scalar.light
+        rel = wrap_np(np.arctan2(ly - P[:, 1], lx - P[:, 0]) - A)
+        q = math.pi / 4
+        out = np.select([(-q <= rel) & (rel < q), (q <= rel) & (rel < 3 * q), (-3 * q <= rel) & (rel < -q)],
+                        [int(Quadrant.FRONT), int(Quadrant.LEFT), int(Quadrant.RIGHT)], int(Quadrant.BACK))
+        e = _ang_eps(A)
+        amb = np.zeros(len(A), dtype=bool)
+        for edge in (-3 * q, -q, q, 3 * q):
+            amb |= np.abs(rel - edge) <= e
+        for i in np.flatnonzero(amb & alive).tolist():
+            self.fast_stats["light_exact"] += 1
+            out[i] = int(self.scalar.light_quadrant(i))
+        return out
+
+    def _bumper(self, g: Neighbours, alive: np.ndarray) -> np.ndarray:
+        """Every robot's bumper (ScalarSensors.bumper; from the poses only right after our own step)."""
+        cfg, P = self.cfg, g.P
+        n, r = len(P), cfg.robot_radius
+        if self._contact_P is None or not np.array_equal(P, self._contact_P):
+            out = np.zeros(n, dtype=bool)
+            for i in np.flatnonzero(alive).tolist():
+                self.fast_stats["bumper_exact"] += 1
+                out[i] = self.scalar.bumper(i)
+            return out
+        gaps = []  # (robot, gap) candidates: gap < 0 is a contact
+        m = alive[g.src] & (g.d < 2 * r + _PAD)
+        gaps.append((g.src[m], g.d[m] - 2 * r))
+        lx, ly = self.scalar.light
+        gaps.append((np.arange(n), np.hypot(P[:, 0] - lx, P[:, 1] - ly) - (cfg.lamp_radius + r)))
+        for x0, y0, x1, y1 in self._wall_seg:
+            sx, sy = x1 - x0, y1 - y0
+            t = np.clip(((P[:, 0] - x0) * sx + (P[:, 1] - y0) * sy) / (sx * sx + sy * sy), 0.0, 1.0)
+            gaps.append((np.arange(n), np.hypot(P[:, 0] - x0 - t * sx, P[:, 1] - y0 - t * sy) - (WALL_R + r)))
+        if len(g.box_src):
+            bb = self._boxes[g.box_id]
+            qx = np.maximum(np.abs(P[g.box_src, 0] - bb[:, 0]) - bb[:, 2], 0.0)
+            qy = np.maximum(np.abs(P[g.box_src, 1] - bb[:, 1]) - bb[:, 2], 0.0)
+            gaps.append((g.box_src, np.hypot(qx, qy) - r))
+        i = np.concatenate([k for k, _ in gaps])
+        gap = np.concatenate([v for _, v in gaps])
+        yes = np.zeros(n, dtype=bool)
+        amb = np.zeros(n, dtype=bool)
+        yes[i[gap < -EPS]] = True
+        amb[i[np.abs(gap) <= EPS]] = True
+        out = yes & alive
+        for k in np.flatnonzero(amb & ~yes & alive).tolist():
+            self.fast_stats["bumper_exact"] += 1
+            out[k] = self.scalar.bumper(k)
+        return out
+
+    def links(self, g: Neighbours, A: np.ndarray, sources: list[int]) -> dict[int, set[int]]:
+        """For each transmitter, the live robots linked to it (ScalarSensors.linked, vectorised)."""
+        cfg = self.cfg
+        n = len(A)
+        alive = self._alive_mask()
+        is_src = np.zeros(n, dtype=bool)
+        is_src[sources] = True
+        rng, facing = cfg.link_range, math.radians(cfg.link_facing_deg)
+        m = is_src[g.src] & alive[g.dst] & (g.d < rng + _PAD)
+        src, dst, d, dx, dy = g.src[m], g.dst[m], g.d[m], g.dx[m], g.dy[m]
+        b_s = np.abs(wrap_np(np.arctan2(dy, dx) - A[src]))
+        b_d = np.abs(wrap_np(np.arctan2(-dy, -dx) - A[dst]))
+        ok = (d < rng) & (b_s <= facing) & (b_d <= facing)
+        amb = (np.abs(d - rng) <= EPS) | (np.abs(b_s - facing) <= _ang_eps(A[src])) | \
+              (np.abs(b_d - facing) <= _ang_eps(A[dst]))
+        out: dict[int, set[int]] = {s: set() for s in sources}
+        for k in np.flatnonzero(amb).tolist():
+            self.fast_stats["link_exact"] += 1
+            s, j = int(src[k]), int(dst[k])
+            if self.scalar.linked(s, j):
+                out[s].add(j)
+        cand = np.flatnonzero(ok & ~amb)
+        clear = self._clear(g, src[cand], dst[cand])
+        for s, j in zip(src[cand[clear]].tolist(), dst[cand[clear]].tolist()):
+            out[s].add(j)
+        return out
+
+    def step(self, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+        """One loop of physics (``substeps`` steps of dt) under this loop's motors; the end poses P, A."""
+        _, A, order = self.read_poses()
+        self._set_motors(A, order)
+        space = self.scalar.space
+        for _ in range(substeps):
+            pmb.set_space_bodies(space, _MOTOR, self._motor_buf)
+            space.step(dt)
+        P, A, _ = self.read_poses()
+        self._contact_P = P
+        return P, A
+
+    def _set_motors(self, A: np.ndarray, order: np.ndarray) -> None:
+        """The velocities of this loop into the motor buffer, one record per body in pymunk's order."""
+        cfg, sc = self.cfg, self.scalar
+        n_rec = len(order)
+        if len(self._motor) != n_rec * self._motor_stride:
+            self._motor = np.zeros(n_rec * self._motor_stride)
+            self._motor_buf.set_float_buf(self._motor)
+        rec = self._motor.reshape(n_rec, self._motor_stride)
+        rec[:] = 0.0
+        row = np.empty(len(sc.bodies), dtype=np.intp)
+        robots = order >= 0
+        row[order[robots]] = np.flatnonzero(robots)
+        cmds = sc.commands
+        ids = np.fromiter(sc.alive, dtype=np.intp, count=len(sc.alive))
+        act = np.fromiter((cmds[i].action for i in ids.tolist()), dtype=np.int64, count=len(ids))
+        v, vo, wo = cfg.speed, self._motor_vel, self._motor_ang
+        fwd = ids[act == Action.FORWARD]
+        if len(fwd):
+            angles = A[fwd].tolist()
+            rows = row[fwd]
+            rec[rows, vo] = [v * math.cos(a) for a in angles]
+            rec[rows, vo + 1] = [v * math.sin(a) for a in angles]
+        rec[row[ids[act == Action.LEFT]], wo] = cfg.turn_rate
+        rec[row[ids[act == Action.RIGHT]], wo] = -cfg.turn_rate
