@@ -10,8 +10,8 @@ import numpy as np
 
 from pega_core.genome import str_to_bits
 from pega_core.tasks import Task, get_task
-from services.config import ColonyConfig, load
-from services.records import read_records
+from schemas.config import ColonyConfig, load
+from schemas.rundir import read_records
 
 
 @dataclass

@@ -14,7 +14,7 @@ from analysis.report import summarise
 from analysis.rundata import load_run
 from analysis.tables import association_counts, markdown
 from deploy.launcher import launch
-from services.config import ColonyConfig
+from schemas.config import ColonyConfig
 
 
 def one_seed(seed: int, runs: int, generations: int, jobs: int) -> str:

@@ -47,7 +47,8 @@ from rich.table import Table  # noqa: E402
 
 from deploy.launcher import colony_pids  # noqa: E402
 from services import bus, keys  # noqa: E402
-from services.records import read_records, run_dir  # noqa: E402
+from schemas.rundir import read_records
+from services.records import run_dir  # noqa: E402
 
 CLI = [sys.executable, "-m", "deploy.cli"]
 

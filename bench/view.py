@@ -47,7 +47,7 @@ from bench.ticks import machine_busy_s  # noqa: E402
 from deploy import view  # noqa: E402
 from deploy.launcher import launch  # noqa: E402
 from services import bus, wire  # noqa: E402
-from services.config import ColonyConfig  # noqa: E402
+from schemas.config import ColonyConfig  # noqa: E402
 
 WINDOW = (1100, 700)
 TARGET_FPS = 30.0

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from services.config import ColonyConfig, ConfigError, load
+from schemas.config import ColonyConfig, ConfigError, load
 
 from .cli_types import (LaunchOptions, Parser, ReproduceOptions, RunChanges, SweepOptions, colony_name,
                         endpoint, nonneg_int, positive_float, positive_int)

@@ -6,7 +6,7 @@ import json
 import time
 from pathlib import Path
 
-from services.config import ColonyConfig, ConfigError, load
+from schemas.config import ColonyConfig, ConfigError, load
 
 from .cli_types import LaunchOptions, ReproduceOptions
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from pega_core.tasks import get_task
 from services.colony import run_into
-from services.config import ColonyConfig, ConfigError, from_dict, to_toml
+from schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
 from services.inproc import InprocTransport
 from services.records import merge_runs, read_checkpoint, run_dir, write_json_atomic
 

@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from services.config import ConfigError
+from schemas.config import ConfigError
 
 
 def parse_ids(text: str, robots: int | None = None) -> list[int]:
@@ -66,7 +66,7 @@ def credentials_for(credentials_dir: Path | None, robot: int) -> list[str]:
 def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
                 credentials_dir: Path | None = None) -> int:
     from services import bus
-    from services.config import from_dict
+    from schemas.config import from_dict
 
     from .launcher import spawn, stop_all
 

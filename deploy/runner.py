@@ -10,7 +10,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from services.config import ColonyConfig, ConfigError
+from schemas.config import ColonyConfig, ConfigError
 
 from .cli_types import LaunchOptions
 

@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from pega_core.baselines import METHODS
-from services.config import ColonyConfig, ConfigError, load
+from schemas.config import ColonyConfig, ConfigError, load
 
 from .cli_types import SweepOptions
 from .launcher import finished_runs, launch

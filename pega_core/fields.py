@@ -43,6 +43,9 @@ def allowed(cls, key: str) -> str:
         return "one of " + ", ".join(map(str, typing.get_args(hint)))
     if typing.get_origin(hint) is Annotated:
         base, *metas = typing.get_args(hint)
+        pattern = next((m.pattern for m in metas if getattr(m, "pattern", None)), None)
+        if pattern is not None:
+            return f"a string matching {pattern}"
         bounds = {k: getattr(m, k) for m in metas for k in ("gt", "ge", "lt", "le") if getattr(m, k, None) is not None}
         lo = f"({bounds['gt']:g}" if "gt" in bounds else f"[{bounds.get('ge', '-inf'):g}" if "ge" in bounds else "(-inf"
         hi = f"{bounds['lt']:g})" if "lt" in bounds else f"{bounds['le']:g}]" if "le" in bounds else "inf)"

@@ -21,7 +21,7 @@ from world import World
 from schemas.messages import RobotRow
 from world.faults import faults_by_robot
 
-from .config import ColonyConfig
+from schemas.config import ColonyConfig
 
 
 class Transport(Protocol):

@@ -9,7 +9,7 @@ from pega_core.brain import Brain
 from pega_core.interface import Command, GenerationRecord, Sense
 from pega_core.seeds import robot_rng
 
-from .config import ColonyConfig
+from schemas.config import ColonyConfig
 
 
 class InprocTransport:

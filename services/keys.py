@@ -19,6 +19,8 @@ from __future__ import annotations
 import functools
 import re
 
+from schemas.config import COLONY_PATTERN
+
 ROOT = "pega"
 
 
@@ -80,7 +82,7 @@ def robot_of(key: str) -> int | None:
     return int(m.group(1)) if m else None
 
 
-_COLONY = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+_COLONY = re.compile(COLONY_PATTERN)
 
 
 def check_colony(name: str) -> str:

@@ -171,18 +171,6 @@ def write_json_atomic(path: Path, obj) -> None:
     write_bytes_atomic(path, (json.dumps(obj, indent=2, sort_keys=False) + "\n").encode())
 
 
-def read_records(path: Path) -> list[dict]:
-    """All records of a generations.jsonl file (a torn last line is ignored)."""
-    out = []
-    with open(path, encoding="utf-8") as f:
-        for line in f:
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return out
-
-
 def merge_runs(out: Path, runs: int) -> dict:
     """Concatenate every run's records into out/generations.jsonl and summaries into out/summary.json."""
     out = Path(out)

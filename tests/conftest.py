@@ -16,7 +16,7 @@ import pytest
 
 from pega_core.tasks import get_task
 from services import keys, wire
-from services.config import ColonyConfig, from_dict, to_toml
+from schemas.config import ColonyConfig, from_dict, to_toml
 
 FAST = {"brain": {"eval_s": 8.0, "seek_s": 20.0}}
 

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from services.records import read_records
+from schemas.rundir import read_records
 
 
 def pega(*args, cwd=None, timeout=120):

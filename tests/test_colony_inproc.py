@@ -6,7 +6,7 @@ import json
 
 from deploy.launcher import launch
 from pega_core.tasks import get_task
-from services.records import read_records
+from schemas.rundir import read_records
 
 from .conftest import fast_config, records
 

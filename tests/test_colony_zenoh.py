@@ -11,7 +11,7 @@ import msgpack
 
 from deploy.launcher import launch
 from services import keys
-from services.records import read_records
+from schemas.rundir import read_records
 
 from .conftest import fast_config, records, zenoh_colony
 

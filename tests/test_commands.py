@@ -19,7 +19,7 @@ import pytest
 
 from deploy.cli import build_parser
 from services import bus
-from services.records import read_records
+from schemas.rundir import read_records
 
 FAST = "[brain]\neval_s = 5.0\nseek_s = 10.0\n[run]\nstate_hz = 20.0\n"
 COVERS: dict[str, tuple[str, ...]] = {}

@@ -6,9 +6,9 @@ import json
 import os
 import signal
 
-from services.records import read_records
+from schemas.rundir import read_records
 
-from services.config import from_dict
+from schemas.config import from_dict
 
 from .conftest import StateTap, fast_config, records, zenoh_colony
 

@@ -6,7 +6,7 @@ from analysis.report import summarise
 from analysis.rundata import load_run
 from analysis.tables import association_counts
 from deploy.launcher import launch
-from services.config import ColonyConfig
+from schemas.config import ColonyConfig
 
 
 def test_phototaxis_is_learned_over_ten_runs(tmp_path):

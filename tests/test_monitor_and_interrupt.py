@@ -10,7 +10,7 @@ import sys
 
 from deploy.launcher import launch
 from services import bus
-from services.records import read_records
+from schemas.rundir import read_records
 
 from .conftest import StatusTap, fast_config, records, zenoh_colony
 

@@ -7,8 +7,8 @@ import json
 import numpy as np
 
 from deploy.launcher import launch
-from services.config import from_dict
-from services.records import read_records
+from schemas.config import from_dict
+from schemas.rundir import read_records
 from world import World, WorldConfig
 from world.faults import parse_fault
 

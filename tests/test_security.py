@@ -27,7 +27,7 @@ from deploy import security
 from deploy.launcher import ZenohColony, launch
 from pega_core.interface import Action, Command, GenerationRecord, Sense
 from services import bus, keys, wire
-from services.config import to_toml
+from schemas.config import to_toml
 
 from .conftest import fast_config, records, zenoh_colony
 

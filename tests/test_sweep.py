@@ -10,8 +10,8 @@ import numpy as np
 
 from deploy.launcher import launch
 from pega_core.baselines import pgta_accept_probability, pgta_send_probability, pgta_step
-from services.config import from_dict
-from services.records import read_records
+from schemas.config import from_dict
+from schemas.rundir import read_records
 
 
 def pega(*args, timeout=300):

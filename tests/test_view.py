@@ -13,8 +13,9 @@ from pathlib import Path
 import pytest
 
 from services import bus, keys, wire
-from services.config import from_dict
-from services.records import read_records, read_states, run_dir
+from schemas.config import from_dict
+from schemas.rundir import read_records
+from services.records import read_states, run_dir
 
 REPO = Path(__file__).resolve().parent.parent
 SIZE = (800, 500)  # 500x500 arena viewport + the 300 px panel

@@ -9,7 +9,7 @@ import pytest
 
 from pega_core.interface import Command, GenerationRecord, Sense
 from services import keys, wire
-from services.config import ColonyConfig, ConfigError, from_dict, to_toml
+from schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
 
 REC = GenerationRecord(robot=1, generation=4, t_sim=120.5, fitness=42.25, best_fitness=60.0,
                        bits="01100011", best_bits="01100111", partner=0, event="crossover",
@@ -94,3 +94,43 @@ def test_status_decodes_without_knowing_the_layout():
     with pytest.raises(wire.BadMessage) as err:
         wire.decode_status(msgpack.packb(bad))
     assert err.value.kind == "bad_bits"
+
+
+@pytest.mark.parametrize("toml, key", [
+    ("[run]\nsim_minutes = nan\n", "run.sim_minutes"),
+    ("[world]\nlamp_radius = -1.0\n", "world.lamp_radius"),
+    ("[world]\nlink_facing_deg = 720.0\n", "world.link_facing_deg"),
+    ("[run]\njoin_timeout_s = -5.0\n", "run.join_timeout_s"),
+    ("[brain]\npgta_rate = nan\n", "brain.pgta_rate"),
+    ("[world]\nspeed = inf\n", "world.speed"),
+    ("[run]\nact_timeout_s = 0.0\n", "run.act_timeout_s"),
+    ("[run]\ncolony = \"a/b\"\n", "run.colony"),
+    ("[brain]\nmethod = \"annealing\"\n", "brain.method"),
+])
+def test_out_of_range_config_values_are_refused_naming_key_and_range(toml, key):
+    """The values a new user once ran with (exit 0) are refused, with the key and what it allows."""
+    import tomllib
+
+    from schemas.config import ConfigError, from_dict
+
+    with pytest.raises(ConfigError) as err:
+        from_dict(tomllib.loads(toml))
+    msg = str(err.value)
+    assert msg.startswith(key + " must be ") and "\n" not in msg
+    assert any(w in msg for w in ("in [", "in (", "one of", "matching"))
+
+
+def test_reports_import_without_any_bus_library(tmp_path):
+    """analysis/ reads run directories through schemas/, never services/ (no zenoh needed)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "class Block:\n"
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name.split('.')[0] in ('zenoh', 'services', 'deploy', 'msgpack'):\n"
+            "            raise ImportError('blocked: ' + name)\n"
+            "sys.meta_path.insert(0, Block())\n"
+            "import analysis.report, analysis.sweep, analysis.rundata\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr

@@ -10,9 +10,10 @@ from __future__ import annotations
 import math
 import tomllib
 
-import msgspec
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+
+import msgspec
 
 from pega_core.config import BrainConfig
 from pega_core.fields import (Annotated, Count, Literal, Meta, NonNeg, NonNegSeconds, PositiveCount, Seconds,
@@ -20,9 +21,10 @@ from pega_core.fields import (Annotated, Count, Literal, Meta, NonNeg, NonNegSec
 from pega_core.tasks import get_task
 from world.config import WorldConfig
 
-from .keys import check_colony
 
 TRANSPORTS = ("zenoh", "inproc")
+#: A colony name: it is one chunk of every key expression, so no metacharacters (services.keys).
+COLONY_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
 
 class ConfigError(ValueError):
@@ -39,7 +41,7 @@ class RunConfig:
     seed: Annotated[int, Meta(ge=0, le=2**63 - 1)] = 1
     runs: PositiveCount = 1
     transport: Literal[TRANSPORTS] = "zenoh"
-    colony: str = "default"
+    colony: Annotated[str, Meta(pattern=COLONY_PATTERN)] = "default"
     tick_s: Seconds = 0.1
     state_hz: Annotated[float, Meta(ge=0, le=1000)] = 30.0  # 0: no live state
     record_every: Count = 0
@@ -60,7 +62,6 @@ class RunConfig:
         try:
             check(self, "run")
             get_task(self.task)
-            check_colony(self.colony)
         except ValueError as exc:
             raise ConfigError(str(exc) if str(exc).startswith("run.") else f"run: {exc}") from None
 

@@ -1,0 +1,27 @@
+"""Reading a run directory's record files through the schemas: no bus library needed.
+
+``generations.jsonl`` holds one ``schemas.messages.Record`` per line, in its field order; a line
+that does not validate (a torn last line after a crash, a hand edit) is skipped.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import msgspec
+
+from .messages import Record
+
+_LINE = msgspec.json.Decoder(Record)
+
+
+def read_records(path: Path) -> list[dict]:
+    """Every valid record of a generations.jsonl file, as dicts in the file's field order."""
+    out = []
+    with open(path, "rb") as f:
+        for line in f:
+            try:
+                out.append(msgspec.structs.asdict(_LINE.decode(line)))
+            except msgspec.MsgspecError:
+                continue
+    return out
