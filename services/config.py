@@ -54,6 +54,7 @@ class RunConfig:
     checkpoint_every: int = 0
     orphan_timeout_s: float = 30.0
     rejoin_grace_s: float = 10.0
+    act_timeout_s: float = 5.0  # wall seconds a robot may take to answer a sense before it is treated as dead
 
     def validate(self) -> None:
         for name, low in _RUN_AT_LEAST.items():
@@ -62,6 +63,8 @@ class RunConfig:
         for name in ("tick_s", "orphan_timeout_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"run.{name} must be > 0, got {getattr(self, name)}")
+        if not (self.act_timeout_s > 0 and math.isfinite(self.act_timeout_s)):
+            raise ConfigError(f"run.act_timeout_s must be > 0 and finite, got {self.act_timeout_s}")
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"run.transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
         try:
