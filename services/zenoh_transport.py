@@ -2,8 +2,12 @@
 
 Each tick the world puts one sense per live robot on ``robot/<K>/sense`` and waits until every
 live robot answered on ``robot/<K>/act`` for that very tick. A robot whose liveliness token
-disappears stops being waited for at once. Every act that fails to decode or validate, names an
-unknown robot, or answers another tick is dropped and counted by kind (logged once per kind).
+disappears stops being waited for at once; one that holds its token but has not answered within
+``act_timeout_s`` (wall seconds) is treated as dead just the same (its body becomes an obstacle).
+Either comes back as a rejoin: a re-declared token, or, for a timed-out robot, its act for the
+tick it missed arriving after all (a record inside that act is handed on with the robot's next
+replies, so none is lost). Every act that fails to decode or validate, names an unknown robot, or
+answers another tick is dropped and counted by kind (logged once per kind).
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 
 import zenoh
 
@@ -44,16 +48,20 @@ class ZenohTransport:
     """Lockstep exchange with robot processes over a Zenoh session."""
 
     def __init__(self, session: zenoh.Session, colony: str, robots: int, n_bits: int,
-                 deadline_s: float = 5.0):
-        self.colony, self.n_bits, self.deadline_s = colony, n_bits, deadline_s
+                 act_timeout_s: float = 5.0):
+        self.colony, self.n_bits, self.act_timeout_s = colony, n_bits, act_timeout_s
         self.expected = set(range(robots))
         self.cond = threading.Condition()
         self.alive: set[int] = set()
         self.joined: set[int] = set()
         self._dead_new: list[int] = []
         self._rejoined_new: list[int] = []
+        self._rejoined_taken: list[int] = []  # rejoins seen by the last take_dead, for take_rejoined
+        self.timed_out: dict[int, int] = {}  # robot -> the tick it did not answer in time (token still held)
+        self._late: dict[int, deque[GenerationRecord]] = {}  # records of late acts, not yet handed on
         self.deaths = 0
         self.rejoins = 0
+        self.act_timeouts = 0
         self.tick = -1
         self.waiting: set[int] = set()
         self.replies: dict[int, tuple[Command, GenerationRecord | None]] = {}
@@ -78,16 +86,30 @@ class ZenohTransport:
                     self.joined.add(rid)
                     self.alive.add(rid)
                 elif rid not in self.alive:
-                    self.alive.add(rid)
-                    self._rejoined_new.append(rid)
-                    self.rejoins += 1
-                    log.warning("robot %d rejoined during tick %d", rid, self.tick)
-            elif rid in self.alive:
-                self.alive.discard(rid)
-                self._dead_new.append(rid)
-                self.deaths += 1
-                log.warning("robot %d died (liveliness token gone) during tick %d", rid, self.tick)
+                    self._rejoin(rid, "token declared again")
+            else:
+                self.timed_out.pop(rid, None)  # gone: a late act of it no longer brings it back
+                if rid in self.alive:
+                    self._die(rid, "liveliness token gone")
             self.cond.notify_all()
+
+    def _die(self, rid: int, why: str) -> None:
+        """Robot ``rid`` is dead from now on (``self.cond`` held). A rejoin not yet taken is void:
+        the colony loop applies take_dead before take_rejoined, so the last event wins."""
+        self.alive.discard(rid)
+        if rid in self._rejoined_new:
+            self._rejoined_new.remove(rid)
+        self._dead_new.append(rid)
+        self.deaths += 1
+        log.warning("robot %d died (%s) during tick %d", rid, why, self.tick)
+
+    def _rejoin(self, rid: int, why: str) -> None:
+        """Dead robot ``rid`` is back (``self.cond`` held)."""
+        self.timed_out.pop(rid, None)
+        self.alive.add(rid)
+        self._rejoined_new.append(rid)
+        self.rejoins += 1
+        log.warning("robot %d rejoined (%s) during tick %d", rid, why, self.tick)
 
     def _on_act(self, sample: zenoh.Sample) -> None:
         try:
@@ -104,6 +126,12 @@ class ZenohTransport:
                 self.drops.drop("wrong_robot", f"robot {rid} on robot {key_rid}'s key")
                 return
             with self.cond:
+                if self.timed_out.get(rid) == tick:  # the act it was timed out for: it lives
+                    self._rejoin(rid, f"its act for tick {tick} came late")
+                    if rec is not None:
+                        self._late.setdefault(rid, deque()).append(rec)
+                    self.cond.notify_all()
+                    return
                 if tick != self.tick or rid not in self.waiting:
                     self.drops.drop("wrong_tick", f"robot {rid} tick {tick} (now {self.tick})")
                     return
@@ -140,16 +168,33 @@ class ZenohTransport:
             targets = set(self.waiting)
         for rid in sorted(targets):
             self.pubs[rid].put(wire.encode_sense(senses[rid], checkpoint))
+        deadline = time.monotonic() + self.act_timeout_s
         with self.cond:
             while True:
                 self.waiting &= self.alive
                 if not self.waiting:
                     break
-                if not self.cond.wait(self.deadline_s):
+                left = deadline - time.monotonic()
+                if left <= 0:
                     self.deadlines_missed += 1
-                    log.warning("tick %d: still waiting for robots %s after %.1f s", tick,
-                                sorted(self.waiting), self.deadline_s)
-            return dict(self.replies)  # a reply that arrived before its robot died still counts
+                    for rid in sorted(self.waiting):
+                        self.timed_out[rid] = tick
+                        self.act_timeouts += 1
+                        self._die(rid, f"no act within {self.act_timeout_s:g} s")
+                    self.waiting = set()
+                    break
+                self.cond.wait(left)
+            replies = dict(self.replies)  # a reply that arrived before its robot died still counts
+            for rid in [r for r in self._late if r in replies]:
+                # records of late acts go first, one per reply, as a robot's own outbox would send them
+                queue = self._late[rid]
+                cmd, rec = replies[rid]
+                if rec is not None:
+                    queue.append(rec)
+                replies[rid] = (cmd, queue.popleft())
+                if not queue:
+                    del self._late[rid]
+            return replies
 
     def give_up_on(self, robots: set[int]) -> None:
         """Treat robots that never joined as dead (the world keeps their bodies as obstacles)."""
@@ -157,22 +202,28 @@ class ZenohTransport:
             self._dead_new.extend(sorted(robots))
 
     def take_dead(self) -> list[int]:
+        """Robots found dead since the last call. The rejoins seen up to now are set aside for the
+        next ``take_rejoined`` in the same breath: a robot that dies and comes back between the
+        two calls is then killed and revived in that order on the loop's next round, not revived
+        now (a no-op) and killed then."""
         with self.cond:
             out, self._dead_new = self._dead_new, []
+            self._rejoined_taken += self._rejoined_new
+            self._rejoined_new = []
             return out
 
     def take_rejoined(self) -> list[int]:
         with self.cond:
-            out, self._rejoined_new = self._rejoined_new, []
+            out, self._rejoined_taken = self._rejoined_taken, []
             return out
 
     def wait_rejoin(self, timeout_s: float) -> bool:
         with self.cond:
-            return self.cond.wait_for(lambda: bool(self._rejoined_new), timeout_s)
+            return self.cond.wait_for(lambda: bool(self._rejoined_new or self._rejoined_taken), timeout_s)
 
     def counters(self) -> dict:
         return {"dropped": dict(self.drops.counts), "deadlines_missed": self.deadlines_missed,
-                "deaths": self.deaths, "rejoins": self.rejoins}
+                "deaths": self.deaths, "rejoins": self.rejoins, "act_timeouts": self.act_timeouts}
 
     def close(self) -> None:
         for sub in self._subs:

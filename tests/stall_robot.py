@@ -1,0 +1,110 @@
+"""A robot process that stalls, for tests/test_stall.py: ``python -m tests.stall_robot``.
+
+It is services/robot_node's RobotNode (same keys, subscribes to its sense before it declares its
+liveliness token, same brain and seeds) with a gate on its act publisher:
+
+- ``--mode never``: it never answers a sense (its token stays);
+- ``--mode mute --gen G``: it answers normally up to the act that carries its generation-G record,
+  then never again;
+- ``--mode late --gen G``: it holds back the act that carries its generation-G record until the
+  world's state lists it as dead, then sends it and goes on normally.
+
+It leaves when the world publishes ``end``. Exit code 0, or 4 if what it waited for never came.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+
+from pega_core.brain import Brain
+from pega_core.seeds import robot_rng
+from pega_core.tasks import get_task
+from services import bus, keys, wire
+from services.config import load
+from services.robot_node import RobotNode
+
+WAIT_S = 120.0  # a bound on each wait, so a broken run ends this process instead of hanging it
+
+
+class ActGate:
+    """Stands in for the robot's act publisher and decides which acts go out."""
+
+    def __init__(self, mode: str, gen: int, n_bits: int):
+        self.pub = None  # the real publisher, set when the node declares it
+        self.mode, self.gen, self.n_bits = mode, gen, n_bits
+        self.muted = mode == "never"
+        self.held: bytes | None = None
+        self.holding = threading.Event()
+
+    def put(self, data: bytes) -> None:
+        if self.muted:
+            return
+        rec = wire.decode_act(data, self.n_bits)[3]
+        if rec is not None and rec.generation == self.gen:
+            if self.mode == "late":
+                self.held = data
+                self.holding.set()
+                return
+            if self.mode == "mute":
+                self.muted = True
+        self.pub.put(data)
+
+
+class GatedSession:
+    """The Zenoh session as the RobotNode sees it: its act publisher comes back gated (from the
+    start, so not even the first sense is answered past the gate)."""
+
+    def __init__(self, session, act_key: str, gate: ActGate):
+        self.session, self.act_key, self.gate = session, act_key, gate
+
+    def declare_publisher(self, key, **kw):
+        pub = self.session.declare_publisher(key, **kw)
+        if str(key) != self.act_key:
+            return pub
+        self.gate.pub = pub
+        return self.gate
+
+    def __getattr__(self, name):
+        return getattr(self.session, name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="stall_robot")
+    p.add_argument("--config", required=True)
+    p.add_argument("--connect", required=True)
+    p.add_argument("--id", type=int, required=True)
+    p.add_argument("--run", type=int, default=0)
+    p.add_argument("--mode", choices=("never", "mute", "late"), required=True)
+    p.add_argument("--gen", type=int, default=0)
+    args = p.parse_args(argv)
+    cfg = load(args.config)
+    colony = cfg.run.colony
+    n_bits = get_task(cfg.run.task).layout.n_bits
+    brain = Brain(args.id, cfg.brain, robot_rng(cfg.run.seed, args.run, args.id))
+    dead = threading.Event()
+
+    def on_state(sample):
+        if args.id in wire.decode_state(sample.payload.to_bytes()).get("dead", ()):
+            dead.set()
+
+    ok = True
+    with bus.open_client(args.connect, lease_ms=cfg.run.lease_ms) as session:
+        states = session.declare_subscriber(keys.state(colony), on_state)
+        gate = ActGate(args.mode, args.gen, n_bits)
+        node = RobotNode(GatedSession(session, keys.act(colony, args.id), gate), colony, args.id,
+                         args.run, brain)
+        if args.mode == "late":
+            ok = gate.holding.wait(WAIT_S) and dead.wait(WAIT_S)
+            print(f"held the act of generation {args.gen}; the world says dead: {dead.is_set()}", flush=True)
+            if gate.held is not None:
+                gate.pub.put(gate.held)
+        ok = node.done.wait(WAIT_S) and ok
+        node.close()
+        states.undeclare()
+    return 0 if ok else 4
+
+
+if __name__ == "__main__":
+    sys.exit(main())
