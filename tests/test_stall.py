@@ -20,7 +20,7 @@ from pega_core.interface import Command, GenerationRecord, Sense
 from pega_core.tasks import get_task
 from services import keys, wire
 from schemas.config import ConfigError
-from services.records import read_records
+from schemas.rundir import read_records
 from services.zenoh_transport import ZenohTransport
 
 from .conftest import fast_config, zenoh_colony
