@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
+
+from services.atomic import write_json_atomic, write_text_atomic
 
 from . import figures, tables
 from .rundata import RunData, load_run
@@ -47,7 +48,7 @@ def write_report(path: str | Path, title: str | None = None) -> dict:
     figures.mean_sd(fit, f"{name}: mean ± sd over {len(fit)} runs", out / "mean.png")
     table = tables.association_counts(data.task.layout, data.final_best())
     table_md = tables.markdown(data.task.layout, table, data.cfg.run.task)
-    (out / "table.md").write_text(table_md)
+    write_text_atomic(out / "table.md", table_md)
     s = summarise(data)
     md = [f"# {name}", "",
           f"- task `{s['task']}`, arena `{s['arena']}`, {s['robots']} robots, {s['runs']} runs × "
@@ -62,6 +63,6 @@ def write_report(path: str | Path, title: str | None = None) -> dict:
           "![each run](runs.png) ![mean and sd](mean.png)", "",
           f"Acquired input-output associations of the {len(data.final_best())} final best strings:", "",
           table_md]
-    (out / "summary.md").write_text("\n".join(md))
-    (out / "summary.json").write_text(json.dumps(s, indent=2) + "\n")
+    write_text_atomic(out / "summary.md", "\n".join(md))
+    write_json_atomic(out / "summary.json", s)  # last: its presence means the report is complete
     return s

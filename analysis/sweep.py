@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from services.atomic import write_json_atomic, write_text_atomic  # noqa: E402
+
 from .rundata import RunData, load_run  # noqa: E402
 
 
@@ -200,7 +202,7 @@ def _write_sweep_report(path: Path, threshold: float | None) -> dict:
         lines.append("| " + " | ".join(cols) + " |")
     lines += ["", "![learning](learning.png)", "", "![time to threshold](time_to_threshold.png) "
               "![speedup](speedup.png)", "", "![interference](interference.png)", ""]
-    (out / "summary.md").write_text("\n".join(lines))
+    write_text_atomic(out / "summary.md", "\n".join(lines))
     summary = {"spec": spec, "threshold": threshold, "budget_min": budget, "cells": rows}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=lambda x: None) + "\n")
+    write_json_atomic(out / "summary.json", summary, default=lambda x: None)
     return summary

@@ -6,6 +6,7 @@ import json
 import time
 from pathlib import Path
 
+from services.atomic import write_json_atomic, write_text_atomic
 from services.config import ColonyConfig, ConfigError, load
 
 EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
@@ -57,7 +58,7 @@ def reproduce(args, console) -> int:
         write_report(out, title=name)
         times[name] = {"wall_s": round(time.perf_counter() - t0, 1), "transport": args.transport,
                        "jobs": args.jobs, "runs": cfg.run.runs, "generations": cfg.run.generations}
-        times_path.write_text(json.dumps(times, indent=2) + "\n")
+        write_json_atomic(times_path, times)
         console.print(f"{name}: {times[name]['wall_s']} s")
     total = round(time.perf_counter() - t_all, 1)
     write_overview(args.out, names, times)
@@ -83,4 +84,4 @@ def write_overview(out: Path, names, times: dict) -> None:
         table = (out / name / "report" / "table.md").read_text()
         sections += [f"## {name}", "", f"![{name} runs]({name}/report/runs.png) "
                      f"![{name} mean]({name}/report/mean.png)", "", table, ""]
-    (out / "README.md").write_text("\n".join(lines + [""] + sections))
+    write_text_atomic(out / "README.md", "\n".join(lines + [""] + sections))

@@ -18,11 +18,13 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
+from pega_core.brain import Brain
 from pega_core.tasks import get_task
 from services.colony import run_into
-from services.config import ColonyConfig, from_dict, to_toml
+from services.config import ColonyConfig, ConfigError, from_dict, to_toml
 from services.inproc import InprocTransport
-from services.records import merge_runs, read_checkpoint, run_dir, write_json_atomic
+from services.atomic import write_json_atomic, write_text_atomic
+from services.records import CHECKPOINT, merge_runs, read_checkpoint, robot_checkpoint_path, run_dir
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -71,6 +73,33 @@ def run_inproc_one(cfg_toml: str, run: int, out: str, view=None, resume: bool = 
     return run_into(cfg, run, transport, d, "inproc", resume=ck,
                     on_record=view.on_record if view is not None else None,
                     on_state=view.on_state if view is not None else None)
+
+
+def robot_state_path(out: Path, run: int, robot: int) -> Path:
+    """Robot ``robot``'s non-volatile memory (a pega_core.state record) in run ``run`` of ``out``."""
+    return run_dir(out, run) / "state" / f"robot-{robot:03d}.state"
+
+
+def check_resumable(cfg: ColonyConfig, out: Path, runs: list[int], robot_files: bool) -> None:
+    """ConfigError (one line) unless every checkpoint of ``runs`` in ``out`` verifies, with the
+    brains it continues from: those inside it (inproc) or, with ``robot_files``, each active
+    robot's checkpoint state file. Checked before any process starts or anything is unpickled."""
+    for run in runs:
+        where = run_dir(out, run) / CHECKPOINT
+        try:
+            ck = read_checkpoint(run_dir(out, run))
+            if ck is None:
+                continue
+            for rid, data in (ck.get("brains") or {}).items():
+                Brain.restore(data, int(rid), cfg.brain)
+            for rid in ck["active"] if robot_files else ():
+                where = robot_checkpoint_path(robot_state_path(out, run, rid), ck["tick"])
+                Brain.restore(where.read_bytes(), rid, cfg.brain)
+        except OSError as exc:
+            raise ConfigError(f"cannot resume: {where}: {exc.strerror}") from None
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(f"cannot resume: {where}: {exc}" if where.name != CHECKPOINT
+                              else f"cannot resume: {exc}") from None
 
 
 PIDS = "pids.json"
@@ -217,7 +246,7 @@ class ZenohColony:
 
     def state_path(self, run: int, robot: int) -> Path:
         """Robot ``robot``'s non-volatile memory in run ``run``."""
-        return run_dir(self.out, run) / "state" / f"robot-{robot:03d}.state"
+        return robot_state_path(self.out, run, robot)
 
     def _spawn_robot(self, lane: int, run: int, robot: int, resume: bool = False,
                      from_tick: int | None = None) -> subprocess.Popen:
@@ -315,7 +344,8 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
     With ``resume``, runs that already finished in ``out`` (same configuration) are not redone,
     the others continue from their last checkpoint (or start again: a run is deterministic, so
     either way its records equal an uninterrupted run's), and processes a killed launcher left
-    running for ``out`` are stopped first.
+    running for ``out`` are stopped first. A checkpoint, or a robot state it continues from, that
+    does not verify raises ConfigError before any run starts (``check_resumable``).
     """
     if secure and (cfg.run.transport != "zenoh" or connect):
         raise ValueError("--secure needs --transport zenoh and the embedded router (not --connect)")
@@ -326,11 +356,13 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         if (out / "config.toml").read_text() != cfg_text:
             raise ValueError(f"{out} holds runs of another configuration; cannot resume them")
         skip = finished_runs(out, cfg.run.runs)
-        reap_orphans(out)
-    (out / "config.toml").write_text(cfg_text)
-    t0 = time.perf_counter()
+        reap_orphans(out)  # first: nothing may write a checkpoint while it is checked
     runs = cfg.run.runs
     todo = [r for r in range(runs) if r not in skip]
+    if resume:
+        check_resumable(cfg, out, todo, robot_files=cfg.run.transport == "zenoh" and not remote_ids)
+    write_text_atomic(out / "config.toml", cfg_text)
+    t0 = time.perf_counter()
     failed = []
     colony = None
     try:

@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from services.atomic import write_text_atomic
 from services.config import ConfigError
 
 
@@ -53,7 +54,9 @@ def credentials_for(credentials_dir: Path | None, robot: int) -> list[str]:
         return []
     from services import bus
 
-    from .security import SECRETS_DIR, Secrets, robot_user
+    from services.keystore import SECRETS_DIR
+
+    from .security import Secrets, robot_user
 
     path = Secrets(Path(credentials_dir)).credentials(robot_user(robot))
     try:
@@ -98,7 +101,7 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
             if max(ids) >= cfg.run.robots:
                 raise ConfigError(f"--ids {ids_text}: colony {colony!r} has robots 0..{cfg.run.robots - 1}")
             cfg_path = workdir / "config.toml"
-            cfg_path.write_text(info["toml"])
+            write_text_atomic(cfg_path, info["toml"])
             run = info["run"]
             log(f"run {run}: starting robots {ids_text} of colony {colony}")
             creds = {i: credentials_for(credentials_dir, i) for i in ids}

@@ -33,9 +33,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services import bus, keys
+from services.atomic import write_text_atomic
+from services.keystore import secrets_dir
 
 WORLD, MONITOR = "world", "monitor"
-SECRETS_DIR, DICTIONARY, ACL_FILE = "secrets", "usrpwd.txt", "access_control.json"
+DICTIONARY, ACL_FILE = "usrpwd.txt", "access_control.json"
 
 
 def robot_user(robot: int) -> str:
@@ -108,10 +110,7 @@ def ensure_secrets(out: Path, robots: int) -> Secrets:
     across runs into the same directory; delete the directory to rotate them); missing or
     malformed ones get a new random password. Rewrites the router's dictionary file.
     """
-    d = Path(out) / SECRETS_DIR
-    d.mkdir(mode=0o700, parents=True, exist_ok=True)
-    os.chmod(d, 0o700)
-    s = Secrets(d)
+    s = Secrets(secrets_dir(out))
     wanted = users(robots)
     lines = []
     for user in wanted:
@@ -129,15 +128,15 @@ def ensure_secrets(out: Path, robots: int) -> Secrets:
             password = _secrets.token_urlsafe(24)
             bus.write_credentials(path, user, password)
         lines.append(f"{user}:{password}\n")
-    for stale in d.glob(f"{robot_user(0)[:-1]}*.json"):
+    for stale in s.dir.glob(f"{robot_user(0)[:-1]}*.json"):
         if stale.stem not in wanted:
             stale.unlink()
-    bus.write_private(s.dictionary_file, "".join(lines))
+    write_text_atomic(s.dictionary_file, "".join(lines), private=True)
     return s
 
 
 def write_acl(s: Secrets, acl: dict) -> Path:
     """Write the rules the router applies next to the credentials, for inspection."""
     path = s.dir / ACL_FILE
-    bus.write_private(path, json.dumps(acl, indent=1) + "\n")
+    write_text_atomic(path, json.dumps(acl, indent=1) + "\n", private=True)
     return path

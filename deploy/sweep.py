@@ -14,6 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from pega_core.baselines import METHODS
+from services.atomic import write_json_atomic
 from services.config import ColonyConfig, ConfigError, load
 
 from .launcher import finished_runs, launch
@@ -80,7 +81,7 @@ def sweep(args, console) -> int:
         old = json.loads(spec_path.read_text())
         if old != spec:
             raise ConfigError(f"{out} holds a sweep with other arguments ({spec_path}); use another --out")
-    spec_path.write_text(json.dumps(spec, indent=2) + "\n")
+    write_json_atomic(spec_path, spec)
     cells = [(m, n) for m in spec["methods"] for n in spec["sizes"]]
     total = len(cells) * spec["runs"]
     done = sum(len(finished_runs(out / m / f"n{n}", spec["runs"])) for m, n in cells)

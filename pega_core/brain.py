@@ -6,14 +6,13 @@ the same sequence of senses gives the same commands and records.
 
 from __future__ import annotations
 
-import pickle
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import protocol
+from . import protocol, state
 from .config import BrainConfig
-from .genome import bits_to_str
+from .genome import bits_to_str, str_to_bits
 from .interface import Action, Command, GenerationRecord, Phase, Sense
 from .baselines import pgta_accept_probability, pgta_send_probability, pgta_step, random_step
 from .operator import pega_step
@@ -58,6 +57,7 @@ class Brain:
         self._phase_tick = 0
         self._pending: bytes | None = None
         self._seek_start: int | None = None
+        self._next_hello = 0
         self._seeking_in_eval = False
         self._resume = Phase.SEEK
         self._last_fitness = 0.0
@@ -68,18 +68,62 @@ class Brain:
     # -- non-volatile memory -------------------------------------------------------------------
     def snapshot(self) -> bytes:
         """Everything the firmware holds — both strings with fitness, generation, phase, counters
-        and the generator's state — as bytes; ``Brain.restore`` gives an identical brain."""
-        return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+        and the generator's state — as a versioned msgpack record (``pega_core.state``, never a
+        pickle); ``Brain.restore`` gives an identical brain."""
+        ctx, m, st = self.ctx, self.meter, self.stats
+        return state.encode(state.BrainState(
+            format=state.FORMAT, version=state.VERSION, robot=self.id, config=self.cfg,
+            rng=state.rng_state(self.rng.bit_generator.state), current=bits_to_str(self.current),
+            fitness=self.fitness, best=None if self.best is None else bits_to_str(self.best),
+            best_fitness=self.best_fitness, generation=self.generation, phase=self.phase,
+            last_record=self.last_record,
+            meter=state.MeterState(m.loops, m.light_front, m.ir_clear, m.seek_s),
+            controller=state.ControllerState(ctx.wander.ticks_left, ctx.wander.spinning, ctx.wander.turn,
+                                             ctx.avoider.turn, ctx.avoider.hold, ctx.avoider.escape,
+                                             ctx.cycle),
+            stats=state.StatsState(st.frames_bad, st.retransmits, st.exchanges_ok, st.exchanges_failed,
+                                   st.seek_timeouts),
+            phase_tick=self._phase_tick, next_hello=self._next_hello, pending=self._pending,
+            seek_start=self._seek_start, seeking_in_eval=self._seeking_in_eval, resume_phase=self._resume,
+            last_fitness=self._last_fitness, genes=list(self._genes), partner=self.partner,
+            remote=None if self.remote is None else bits_to_str(self.remote),
+            remote_fitness=self.remote_fitness, their_ack=self._their_ack, closing=self._closing,
+            last_frame=self._last_frame, retries=self._retries, quiet=self._quiet,
+            exchange_start=self._exchange_start,
+        ))
 
     @staticmethod
     def restore(data: bytes, robot_id: int, cfg: BrainConfig) -> "Brain":
-        """A brain from ``snapshot`` bytes; ValueError if they belong to another robot or config."""
-        try:
-            brain = pickle.loads(data)
-        except Exception as exc:
-            raise ValueError(f"unreadable robot state: {exc}") from None
-        if not isinstance(brain, Brain) or brain.id != robot_id or brain.cfg != cfg:
-            raise ValueError(f"the state belongs to another robot or configuration (robot {getattr(brain, 'id', '?')})")
+        """A brain from ``snapshot`` bytes; ValueError (one line) if they are not a robot state of
+        this version, or belong to another robot or configuration."""
+        s = state.decode(data)
+        if s.robot != robot_id or s.config != cfg:
+            raise ValueError(f"the state belongs to another robot or configuration (robot {s.robot})")
+        brain = Brain(robot_id, cfg, np.random.Generator(np.random.PCG64()))
+        brain.rng.bit_generator.state = state.bit_generator_state(s.rng)  # the object ctx shares
+        n_bits = brain.layout.n_bits
+        if any(b is not None and len(b) != n_bits for b in (s.current, s.best)):
+            raise ValueError(f"the state's strings are not {n_bits} bits long (task {cfg.task})")
+        c = s.controller
+        brain.ctx.wander.ticks_left, brain.ctx.wander.spinning, brain.ctx.wander.turn = (
+            c.wander_ticks_left, c.wander_spinning, c.wander_turn)
+        brain.ctx.avoider.turn, brain.ctx.avoider.hold, brain.ctx.avoider.escape = (
+            c.avoider_turn, c.avoider_hold, c.avoider_escape)
+        brain.ctx.cycle = c.cycle
+        brain.current = str_to_bits(s.current)
+        brain.choices = brain.layout.decode(brain.current)
+        brain.best = None if s.best is None else str_to_bits(s.best)
+        brain.meter = Meter(s.meter.loops, s.meter.light_front, s.meter.ir_clear, s.meter.seek_s)
+        brain.stats = BrainStats(s.stats.frames_bad, s.stats.retransmits, s.stats.exchanges_ok,
+                                 s.stats.exchanges_failed, s.stats.seek_timeouts)
+        brain.remote = None if s.remote is None else str_to_bits(s.remote)
+        brain.fitness, brain.best_fitness, brain.generation = s.fitness, s.best_fitness, s.generation
+        brain.phase, brain.last_record, brain.partner = s.phase, s.last_record, s.partner
+        brain._phase_tick, brain._next_hello, brain._pending = s.phase_tick, s.next_hello, s.pending
+        brain._seek_start, brain._seeking_in_eval, brain._resume = s.seek_start, s.seeking_in_eval, s.resume_phase
+        brain._last_fitness, brain._genes, brain.remote_fitness = s.last_fitness, list(s.genes), s.remote_fitness
+        brain._their_ack, brain._closing, brain._last_frame = s.their_ack, s.closing, s.last_frame
+        brain._retries, brain._quiet, brain._exchange_start = s.retries, s.quiet, s.exchange_start
         return brain
 
     # -- helpers -------------------------------------------------------------------------------

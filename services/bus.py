@@ -11,6 +11,8 @@ from pathlib import Path
 
 import zenoh
 
+from .atomic import write_text_atomic
+
 
 def free_endpoint() -> str:
     """A loopback TCP endpoint on a port that was free a moment ago."""
@@ -71,21 +73,9 @@ def config(mode: str, listen: str | None = None, connect: str | None = None,
 
 # -- credentials files: {"user": ..., "password": ...}, readable by their owner only -----------------
 
-def write_private(path: str | Path, text: str) -> None:
-    """Write ``text`` to a file of mode 0600, atomically (it is never readable by others, not even briefly)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.unlink(missing_ok=True)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.chmod(tmp, 0o600)  # whatever the umask
-    os.replace(tmp, path)
-
-
 def write_credentials(path: str | Path, user: str, password: str) -> None:
-    """Write a credentials file (mode 0600)."""
-    write_private(path, json.dumps({"user": user, "password": password}) + "\n")
+    """Write a credentials file (mode 0600 from its creation, atomically)."""
+    write_text_atomic(path, json.dumps({"user": user, "password": password}) + "\n", private=True)
 
 
 def read_credentials(path: str | Path) -> tuple[str, str]:

@@ -229,7 +229,8 @@ def run_into(
     ``resume``: a checkpoint of this run directory (``records.read_checkpoint``) to continue from;
     the record files are cut back to the sizes it marks, and the summary lists the resume ticks.
     """
-    from .records import RunFiles, write_json_atomic
+    from .atomic import write_json_atomic
+    from .records import RunFiles
 
     files = RunFiles(out_dir, states=bool(cfg.run.record_every), resume=resume)
 

@@ -1,22 +1,26 @@
-"""Run directories: generations.jsonl (one flushed line per record), summary.json, merging runs."""
+"""Run directories: generations.jsonl (one flushed line per record), summary.json, the sealed
+world checkpoint (checkpoint.msgpack), merging runs. Whole files are written with services.atomic."""
 
 from __future__ import annotations
 
 import json
-import os
+import shutil
 from pathlib import Path
 
 from pega_core.interface import GenerationRecord
 
+from . import keystore
+from .atomic import atomic_file, write_bytes_atomic, write_json_atomic
 from .wire import record_to_dict
 
 WALL_FIELDS = ("pid",)  # of a record: differ between equal runs
 WALL_STATE_FIELDS = ("tps", "counters")  # of a recorded state: likewise
+RUNS = "runs"  # a colony directory's run directories are RUNS/NNN
 
 
 def run_dir(out: Path, run: int) -> Path:
     """Where run ``run`` of a colony writes its own files."""
-    return Path(out) / "runs" / f"{run:03d}"
+    return Path(out) / RUNS / f"{run:03d}"
 
 
 def _open_for_append(path: Path, keep_bytes: int | None):
@@ -72,35 +76,35 @@ class StateRecorder(_AppendFile):
 
 
 CHECKPOINT = "checkpoint.msgpack"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_FORMAT, CHECKPOINT_VERSION = "pega.world-checkpoint", 2  # version 1: unsealed
 
 
-def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` durably: temporary file, fsync, rename."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+def colony_dir(run_directory: Path) -> Path:
+    """The colony directory ``run_directory`` belongs to (the inverse of ``run_dir``); a run
+    directory outside a colony's ``runs/`` (``pega world --out`` anywhere) stands for itself."""
+    d = Path(run_directory).resolve()
+    return d.parent.parent if d.parent.name == RUNS else d
 
 
 def read_checkpoint(run_directory: Path) -> dict | None:
     """The run directory's last committed checkpoint, or None if it has none.
 
-    ValueError if the file exists but is not a checkpoint of this version."""
+    ValueError (one line) if the file exists but is not a checkpoint of this version sealed with
+    the colony's key (``keystore``): it is refused before anything in it is decoded."""
     import msgpack
 
     path = Path(run_directory) / CHECKPOINT
     if not path.exists():
         return None
     try:
-        ck = msgpack.unpackb(path.read_bytes(), raw=False, strict_map_key=False)
-    except Exception as exc:
-        raise ValueError(f"{path}: unreadable checkpoint ({exc})") from None
-    if not isinstance(ck, dict) or ck.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path}: not a version-{CHECKPOINT_VERSION} checkpoint")
+        key = keystore.checkpoint_key(colony_dir(run_directory), create=False)
+        body = keystore.unseal(key, path.read_bytes(), CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
+                               "pega world checkpoint")
+        ck = msgpack.unpackb(body, raw=False, strict_map_key=False)
+    except (ValueError, msgpack.UnpackException) as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    if not isinstance(ck, dict):
+        raise ValueError(f"{path}: the checkpoint holds no table")
     return ck
 
 
@@ -128,17 +132,21 @@ class RunFiles:
         self.states = (StateRecorder(self.dir / "states.msgpack", marks.get("states_bytes"))
                        if states else None)
         self.resumes: list[int] = [*marks.get("resumes", []), *([resume["tick"]] if resume else [])]
+        self._key: bytes | None = None
 
     def mark(self) -> dict:
         return {"records_bytes": self.records.tell(),
                 "states_bytes": self.states.tell() if self.states else None}
 
     def commit(self, checkpoint: dict) -> None:
+        """Seal ``checkpoint`` (it holds a world pickle) with the colony's key and store it atomically."""
         import msgpack
 
-        data = msgpack.packb(checkpoint | {"version": CHECKPOINT_VERSION, "resumes": self.resumes},
-                             use_bin_type=True)
-        write_bytes_atomic(self.dir / CHECKPOINT, data)
+        if self._key is None:
+            self._key = keystore.checkpoint_key(colony_dir(self.dir), create=True)
+        body = msgpack.packb(checkpoint | {"resumes": self.resumes}, use_bin_type=True)
+        write_bytes_atomic(self.dir / CHECKPOINT,
+                           keystore.seal(self._key, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, body))
 
     def close(self) -> None:
         self.records.close()
@@ -164,13 +172,6 @@ def read_states(path: Path, wall: bool = True) -> list[dict]:
     return out
 
 
-def write_json_atomic(path: Path, obj) -> None:
-    """Write JSON to ``path`` atomically (``write_bytes_atomic``), making its directory if needed."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes_atomic(path, (json.dumps(obj, indent=2, sort_keys=False) + "\n").encode())
-
-
 def read_records(path: Path) -> list[dict]:
     """All records of a generations.jsonl file (a torn last line is ignored)."""
     out = []
@@ -187,11 +188,12 @@ def merge_runs(out: Path, runs: int) -> dict:
     """Concatenate every run's records into out/generations.jsonl and summaries into out/summary.json."""
     out = Path(out)
     summaries = []
-    with open(out / "generations.jsonl", "w", encoding="utf-8") as dst:
+    with atomic_file(out / "generations.jsonl") as dst:
         for r in range(runs):
             d = run_dir(out, r)
             if (d / "generations.jsonl").exists():
-                dst.write((d / "generations.jsonl").read_text())
+                with open(d / "generations.jsonl", "rb") as src:
+                    shutil.copyfileobj(src, dst)
             if (d / "summary.json").exists():
                 summaries.append(json.loads((d / "summary.json").read_text()))
     summary = {"runs": summaries}

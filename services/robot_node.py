@@ -30,7 +30,8 @@ from pega_core.seeds import robot_rng
 
 from . import bus, keys, wire
 from .node_args import load_node, node_parser
-from .records import robot_checkpoint_path, robot_checkpoints, write_bytes_atomic
+from .atomic import write_bytes_atomic
+from .records import robot_checkpoint_path, robot_checkpoints
 from .zenoh_transport import DropCounter
 
 log = logging.getLogger("pega.robot")
@@ -118,7 +119,7 @@ class RobotNode:
 
 
 def save_state(path: Path, brain: Brain) -> None:
-    """The robot's non-volatile memory: written atomically (temporary file, fsync, rename)."""
+    """The robot's non-volatile memory (a pega_core.state record), written atomically."""
     write_bytes_atomic(path, brain.snapshot())
 
 

@@ -1,0 +1,160 @@
+"""The brain's non-volatile memory as an explicit, versioned msgpack record (never a pickle).
+
+``BrainState`` is the whole schema: format name and version, the robot and its firmware
+configuration, both strings with their fitness, generation, phase, every counter and timer of
+the cycle, the exchange in progress, the controller's state and the generator's
+``bit_generator.state``. Decoding goes through msgspec with this schema, so bytes that are not
+such a record (a pickle, a truncated file, a field of the wrong type or out of range) are
+refused with a ValueError and nothing in them is ever executed.
+
+Conventions: bit strings are '0'/'1' text (as in records); IR frames are bytes; the PCG64
+state's 128-bit integers are hex text (msgpack integers stop at 64 bits). A change of any
+field's meaning bumps ``VERSION``; a file of another version is refused, not guessed at.
+
+Pure: no I/O (the caller reads and writes the file).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+
+from .config import BrainConfig
+from .interface import Action, GenerationRecord, Phase
+
+FORMAT = "pega.robot-state"
+VERSION = 1
+
+Count = Annotated[int, msgspec.Meta(ge=0)]
+Tick = Annotated[int, msgspec.Meta(ge=-(2**31), le=2**62)]  # timers may sit a little below 0
+Fitness = Annotated[float, msgspec.Meta(ge=0.0, le=100.0)]  # percentages (PEGA-SPEC; frames carry centi u16)
+Bits = Annotated[str, msgspec.Meta(pattern="^[01]*$", max_length=255)]
+Hex128 = Annotated[str, msgspec.Meta(pattern="^[0-9a-f]{1,32}$")]
+Frame = Annotated[bytes, msgspec.Meta(max_length=1024)]
+RobotId = Annotated[int, msgspec.Meta(ge=0, le=0xFFFE)]
+
+
+class _Record(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    pass
+
+
+class Header(msgspec.Struct, frozen=True):
+    """What every versioned pega file starts with (other fields are ignored when reading this)."""
+
+    format: str | None = None
+    version: int | str | None = None
+
+
+class RngState(_Record):
+    """``np.random.PCG64().state`` with its two 128-bit integers as hex text."""
+
+    bit_generator: Literal["PCG64"]
+    state: Hex128
+    inc: Hex128
+    has_uint32: Annotated[int, msgspec.Meta(ge=0, le=1)]
+    uinteger: Annotated[int, msgspec.Meta(ge=0, lt=2**32)]
+
+
+class MeterState(_Record):
+    loops: Count
+    light_front: Count
+    ir_clear: Count
+    seek_s: Annotated[float, msgspec.Meta(ge=0.0)] | None
+
+
+class ControllerState(_Record):
+    """tasks.Context without its generator: wander, avoider, seeking cycle."""
+
+    wander_ticks_left: Tick
+    wander_spinning: bool
+    wander_turn: Action
+    avoider_turn: Action | None
+    avoider_hold: Tick
+    avoider_escape: Count
+    cycle: Count
+
+
+class StatsState(_Record):
+    frames_bad: Count
+    retransmits: Count
+    exchanges_ok: Count
+    exchanges_failed: Count
+    seek_timeouts: Count
+
+
+class BrainState(_Record):
+    """One robot's firmware, everything ``Brain.restore`` needs to continue exactly."""
+
+    format: Literal["pega.robot-state"]
+    version: Literal[1]
+    robot: RobotId
+    config: BrainConfig
+    rng: RngState
+    current: Bits
+    fitness: Fitness | None
+    best: Bits | None
+    best_fitness: Annotated[float, msgspec.Meta(ge=-1.0, le=100.0)]  # -1: no best yet
+    generation: Count
+    phase: Phase
+    last_record: GenerationRecord | None
+    meter: MeterState
+    controller: ControllerState
+    stats: StatsState
+    phase_tick: Tick
+    next_hello: Tick
+    pending: Frame | None
+    seek_start: Tick | None
+    seeking_in_eval: bool
+    resume_phase: Phase
+    last_fitness: Fitness
+    genes: list[tuple[Count, Annotated[int, msgspec.Meta(ge=0, le=1)]]]
+    partner: RobotId | None
+    remote: Bits | None
+    remote_fitness: Fitness | None
+    their_ack: bool
+    closing: bool
+    last_frame: Frame | None
+    retries: Count
+    quiet: Tick
+    exchange_start: Tick
+
+
+def check_header(data: bytes, fmt: str, version: int, what: str) -> None:
+    """ValueError (one line) unless ``data`` is a msgpack record of format ``fmt``, version ``version``."""
+    try:
+        head = msgspec.msgpack.decode(data, type=Header)
+    except (msgspec.DecodeError, msgspec.ValidationError):
+        raise ValueError(f"not a {what} (not a {fmt} record)") from None
+    if head.format != fmt:
+        raise ValueError(f"not a {what} (format {head.format!r}, expected {fmt!r})")
+    if head.version != version:
+        raise ValueError(f"a {what} of format version {head.version!r}; this pega reads version {version} only")
+
+
+def encode(state: BrainState) -> bytes:
+    return msgspec.msgpack.encode(state)
+
+
+def decode(data: bytes) -> BrainState:
+    """The BrainState in ``data``; ValueError (one line) if it is not exactly one of this version."""
+    check_header(data, FORMAT, VERSION, "pega robot state")
+    try:
+        return msgspec.msgpack.decode(data, type=BrainState)
+    except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+        raise ValueError(f"malformed pega robot state: {exc}") from None
+
+
+def rng_state(bit_generator_state: dict) -> RngState:
+    """The schema's form of ``rng.bit_generator.state``."""
+    s = bit_generator_state
+    if s.get("bit_generator") != "PCG64":
+        raise ValueError(f"robot state supports PCG64 generators only, not {s.get('bit_generator')!r}")
+    return RngState("PCG64", f"{s['state']['state']:x}", f"{s['state']['inc']:x}",
+                    int(s["has_uint32"]), int(s["uinteger"]))
+
+
+def bit_generator_state(rng: RngState) -> dict:
+    """``rng.bit_generator.state`` back from the schema's form."""
+    return {"bit_generator": rng.bit_generator, "state": {"state": int(rng.state, 16), "inc": int(rng.inc, 16)},
+            "has_uint32": rng.has_uint32, "uinteger": rng.uinteger}
