@@ -14,6 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from pega_core.baselines import METHODS
+from schemas.atomic import write_json_atomic
 from schemas.config import ColonyConfig, ConfigError, load
 
 from .cli_types import SweepOptions
@@ -81,7 +82,7 @@ def sweep(args: SweepOptions, console) -> int:
         old = json.loads(spec_path.read_text())
         if old != spec:
             raise ConfigError(f"{out} holds a sweep with other arguments ({spec_path}); use another --out")
-    spec_path.write_text(json.dumps(spec, indent=2) + "\n")
+    write_json_atomic(spec_path, spec)
     cells = [(m, n) for m in spec["methods"] for n in spec["sizes"]]
     total = len(cells) * spec["runs"]
     done = sum(len(finished_runs(out / m / f"n{n}", spec["runs"])) for m, n in cells)
