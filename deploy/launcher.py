@@ -22,6 +22,7 @@ from pega_core.tasks import get_task
 from services.colony import run_into
 from services.config import ColonyConfig, from_dict, to_toml
 from services.inproc import InprocTransport
+from services.listener import ColonyListener
 from services.records import merge_runs, read_checkpoint, run_dir, write_json_atomic
 
 REPO = Path(__file__).resolve().parent.parent
@@ -147,31 +148,17 @@ class ZenohColony:
             self.session = bus.open_router(self.endpoint, self.secrets.dictionary_file, acl, rx_threads=rx)
         else:
             self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint, rx_threads=rx)
-        n_bits = get_task(cfg.run.task).layout.n_bits
-
-        def on_status(sample):
-            try:
-                view.on_record(wire.decode_status(sample.payload.to_bytes(), n_bits))
-            except wire.BadMessage:
-                pass
-
-        def on_state(sample):
-            try:
-                view.on_state(wire.decode_state(sample.payload.to_bytes()))
-            except wire.BadMessage:
-                pass
-
         self.subs = []
         cfg_text = to_toml(cfg)
         for lane in range(lanes):
             def on_query(query, lane=lane):
                 query.reply(query.key_expr, wire.encode_config(cfg_text, self.current_run.get(lane), self.finished))
             self.subs.append(self.session.declare_queryable(keys.config(self.lane_name(lane)), on_query))
+        self.listeners: list[ColonyListener] = []
         if view is not None:
-            for lane in range(lanes):
-                name = self.lane_name(lane)
-                self.subs += [self.session.declare_subscriber(keys.all_status(name), on_status),
-                              self.session.declare_subscriber(keys.state(name), on_state)]
+            n_bits = get_task(cfg.run.task).layout.n_bits
+            self.listeners = [ColonyListener(self.session, self.lane_name(lane), on_state=view.on_state,
+                                             on_status=view.on_record, n_bits=n_bits) for lane in range(lanes)]
         self.running: dict[int, tuple[subprocess.Popen, list[subprocess.Popen]]] = {}
         self._common: dict[int, list[str]] = {}
         self.procs: list[subprocess.Popen] = []
@@ -282,6 +269,8 @@ class ZenohColony:
     def close(self) -> None:
         self.finished = True
         stop_all(self.procs)
+        for listener in self.listeners:
+            listener.close()
         for s in self.subs:
             s.undeclare()
         self.session.close()

@@ -10,7 +10,8 @@ from rich.console import Console
 
 def monitor(connect: str, colony: str, robots: int | None, seconds: float | None, credentials=None) -> int:
     """Show a live table of colony ``colony`` at ``connect``; ``credentials``: the monitor's file of a secure colony."""
-    from services import bus, keys, wire
+    from services import bus
+    from services.listener import ColonyListener
 
     from .progress import ColonyView
 
@@ -19,32 +20,23 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
     ready = threading.Event()
     lock = threading.Lock()
 
-    def view_for(n: int) -> ColonyView:
+    def view_for(n: int) -> ColonyView:  # from the callbacks' threads and this one
         with lock:
             if "view" not in holder:
                 holder["view"] = ColonyView(n, 0, 1, title=f"colony {colony}")
                 ready.set()
             return holder["view"]
 
-    def on_state(sample):
-        try:
-            snap = wire.decode_state(sample.payload.to_bytes())
-        except wire.BadMessage:
-            return
+    def on_state(snap: dict) -> None:
         view_for(robots or len(snap["robots"])).on_state(snap)
 
-    def on_status(sample):
-        try:
-            rec = wire.decode_status(sample.payload.to_bytes())
-        except wire.BadMessage:
-            return
+    def on_status(rec) -> None:
         if robots or "view" in holder:
             view_for(robots or 1).on_record(rec)
 
     try:
-        with bus.open_client(connect, credentials=credentials) as session:
-            subs = [session.declare_subscriber(keys.state(colony), on_state),
-                    session.declare_subscriber(keys.all_status(colony), on_status)]
+        with bus.open_client(connect, credentials=credentials) as session, \
+                ColonyListener(session, colony, on_state=on_state, on_status=on_status):
             console.print(f"monitoring colony [bold]{colony}[/] at {connect} (Ctrl-C to stop)")
             if robots:
                 view_for(robots)
@@ -57,8 +49,6 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
             with view.live(console):
                 while time.monotonic() < t_end:
                     time.sleep(0.25)
-            for s in subs:
-                s.undeclare()
     except KeyboardInterrupt:
         return 0
     except Exception as exc:

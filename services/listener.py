@@ -1,0 +1,77 @@
+"""One listener for a colony's world/state, robot/*/status and world/end keys, used by every
+program that watches a colony without taking part in it (the launcher's progress view, `pega
+monitor`, `pega view`). It only subscribes; it never publishes.
+
+The callbacks run on Zenoh's threads, concurrently with each other and with the owner's thread:
+what they touch needs a lock (or, like ``collections.deque.append``, must be thread-safe). A
+payload that does not decode is dropped and counted in ``dropped`` by its ``BadMessage`` kind.
+``close()`` undeclares the subscribers; the session stays the caller's to close (Zenoh may hang
+at exit while a session with a Python callback subscriber is still open).
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+from typing import Callable
+
+from . import keys, wire
+
+Callback = Callable[[object], None]
+
+
+class ColonyListener:
+    """Subscribe ``session`` to colony ``colony``: ``on_state`` gets each state map (robots as
+    ``wire.RobotRow``), ``on_status`` each generation record (``GenerationRecord``; bits of
+    ``n_bits`` when given), ``on_end`` each end map; a callback left None is not subscribed.
+
+    ``raw``: hand the callbacks the payload bytes undecoded, for a consumer that keeps only the
+    newest and decodes it on its own thread (the arena view, with the same ``wire`` decoders).
+    """
+
+    def __init__(self, session, colony: str, *, on_state: Callback | None = None,
+                 on_status: Callback | None = None, on_end: Callback | None = None,
+                 n_bits: int | None = None, raw: bool = False):
+        self.n_bits = n_bits
+        self.dropped: collections.Counter = collections.Counter()
+        self._lock = threading.Lock()
+        wanted = ((keys.state(colony), "state", on_state), (keys.all_status(colony), "status", on_status),
+                  (keys.end(colony), "end", on_end))
+        self._subs = [session.declare_subscriber(key, self._handler(kind, callback, raw))
+                      for key, kind, callback in wanted if callback is not None]
+
+    def decode(self, kind: str, raw: bytes):
+        """Payload ``raw`` of a ``kind`` key ("state", "status" or "end") decoded; raises wire.BadMessage."""
+        if kind == "state":
+            return wire.decode_state(raw)
+        if kind == "status":
+            return wire.decode_status(raw, self.n_bits)
+        return wire.decode_end(raw)
+
+    def _handler(self, kind: str, callback: Callback, raw: bool):
+        if raw:
+            return lambda sample: callback(sample.payload.to_bytes())
+
+        def on_sample(sample):
+            try:
+                value = self.decode(kind, sample.payload.to_bytes())
+            except wire.BadMessage as exc:
+                with self._lock:
+                    self.dropped[exc.kind] += 1
+                return
+            callback(value)
+
+        return on_sample
+
+    def close(self) -> None:
+        """Undeclare the subscribers (a second call does nothing)."""
+        with self._lock:
+            subs, self._subs = self._subs, []
+        for sub in subs:
+            sub.undeclare()
+
+    def __enter__(self) -> "ColonyListener":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
