@@ -44,7 +44,9 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from bench.ticks import machine_busy_s  # noqa: E402
-from deploy import view  # noqa: E402
+from deploy.view.geometry import ViewOptions  # noqa: E402
+from deploy.view.model import ColonyStats, LiveModel  # noqa: E402
+from deploy.view.render import render, render_live  # noqa: E402
 from deploy.launcher import launch  # noqa: E402
 from services import bus, wire  # noqa: E402
 from services.config import ColonyConfig  # noqa: E402
@@ -70,9 +72,9 @@ def bench_render(n: int = 256, seconds: float = 3.0) -> dict:
     import pygame
 
     rng = random.Random(1)
-    states = [synthetic_state(n, t, rng) for t in range(60)]
-    payloads = [wire.encode_state(s) for s in states]
-    stats = view.ColonyStats()
+    payloads = [wire.encode_state(synthetic_state(n, t, rng)) for t in range(60)]
+    states = [wire.decode_state(p) for p in payloads]  # as the view holds them: robots as wire.RobotRow
+    stats = ColonyStats()
     for g in range(20):
         for i in range(n):
             stats.add({"run": 0, "robot": i, "generation": g, "t_sim": 15.0 * g, "fitness": rng.uniform(0, 100),
@@ -80,8 +82,8 @@ def bench_render(n: int = 256, seconds: float = 3.0) -> dict:
     pygame.display.init()
     pygame.font.init()
     screen = pygame.display.set_mode(WINDOW)
-    options = view.ViewOptions(title="bench 256")
-    view.render(screen, states[0], stats.fitness_by_robot(), options, stats)  # warm the caches
+    options = ViewOptions(title="bench 256")
+    render(screen, states[0], stats.fitness_by_robot(), options, stats)  # warm the caches
 
     def rate(frame) -> float:
         k, t0 = 0, time.perf_counter()
@@ -90,16 +92,16 @@ def bench_render(n: int = 256, seconds: float = 3.0) -> dict:
             k += 1
         return k / (time.perf_counter() - t0)
 
-    render_only = rate(lambda k: view.render(screen, states[k % 60], stats.fitness_by_robot(), options, stats))
-    model = view.LiveModel()
+    render_only = rate(lambda k: render(screen, states[k % 60], stats.fitness_by_robot(), options, stats))
+    model = LiveModel()
     for rid, row in stats.latest.items():
-        model.stats.setdefault(0, view.ColonyStats()).latest[rid] = row
+        model.stats.setdefault(0, ColonyStats()).latest[rid] = row
     model.stats[0].by_gen = stats.by_gen
 
     def live_frame(k):
         model.on_state_bytes(payloads[k % 60])
         pygame.event.pump()
-        model.render(screen, options)
+        render_live(screen, model, options)
         pygame.display.flip()
 
     live = rate(live_frame)

@@ -10,6 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from pega_core.interface import PHASE_NAMES, GenerationRecord
+from services import wire
 
 
 class ColonyView:
@@ -34,6 +35,8 @@ class ColonyView:
         self.progress.update(self.task, completed=self.done_records)
 
     def on_state(self, snap: dict) -> None:
+        """A state map, from the bus (robots as ``wire.RobotRow``) or the inproc loop (as lists)."""
+        snap = wire.with_robot_rows(snap)
         with self.lock:
             self.state = snap
 
@@ -51,7 +54,7 @@ class ColonyView:
     def table(self) -> Table:
         with self.lock:
             last, state = dict(self.last), dict(self.state)
-        phases = {r[0]: r[4] for r in state.get("robots", [])}
+        phases = {r.id: r.phase for r in state.get("robots", [])}
         dead = set(state.get("dead", []))
         c = state.get("counters") or {}
         dropped = c.get("dropped") or {}

@@ -1,4 +1,4 @@
-"""CLI entry points of the arena view: `pega view` and `pega replay` (see deploy/view.py).
+"""CLI entry points of the arena view: `pega view` and `pega replay` (see deploy/view/).
 
 pygame is imported only when one of these commands runs, so the rest of the CLI stays light.
 """
@@ -89,13 +89,13 @@ def _fail(command: str, message: str) -> int:
 def run(args: argparse.Namespace) -> int | None:
     """Run a view subcommand, or return None when ``args`` is not one of them."""
     if args.command == "view":
-        from . import view
+        from .view import window
 
         try:
-            return view.run_live(args.connect, args.colony, size=args.size, fps=args.fps, seconds=args.seconds,
-                                 exit_on_end=args.exit_on_end, snapshot=args.snapshot, report=args.report,
-                                 low_priority=args.priority == "low")
-        except view.WindowError as exc:
+            return window.run_live(args.connect, args.colony, size=args.size, fps=args.fps, seconds=args.seconds,
+                                   exit_on_end=args.exit_on_end, snapshot=args.snapshot, report=args.report,
+                                   low_priority=args.priority == "low")
+        except window.WindowError as exc:
             return _fail("view", str(exc)) - 1
     if args.command == "replay":
         return _replay(args)
@@ -108,34 +108,38 @@ def _replay(args: argparse.Namespace) -> int:
     headless = args.gif is not None or args.png_dir is not None
     if args.gif is not None and args.gif.suffix.lower() != ".gif":
         return _fail("replay", f"--gif {args.gif} must end in .gif")
-    if headless:
-        from . import view
+    from .view.recording import Recording, RecordingError  # no pygame: errors are reported first
 
-        view.headless()  # before pygame touches the display
-    else:
-        from . import view
     try:
-        rec = view.Recording.load(args.dir, args.run)
-    except view.RecordingError as exc:
+        rec = Recording.load(args.dir, args.run)
+    except RecordingError as exc:
         return _fail("replay", str(exc))
     if args.t_from is not None and args.t_from > rec.t_end:
         return _fail("replay", f"--from {args.t_from:g} is after the recording's end ({rec.t_end:g} s)")
+    if headless:
+        from .view import export
+
+        export.headless()  # before pygame touches the display
+    from .view.geometry import ViewOptions
+
     title = args.title if args.title is not None else f"pega  {args.dir.resolve().name}"
-    options = view.ViewOptions(title=title, panel_w=0 if args.no_panel else 300)
+    options = ViewOptions(title=title, panel_w=0 if args.no_panel else 300)
     if headless:
         fps = args.fps or 10.0
         step = args.speed / fps if args.speed else None
         indices = rec.frames(args.t_from, args.t_to, step)
         if not indices:
             return _fail("replay", "no recorded state between --from and --to")
-        n = view.export(rec, indices, size=args.size or (800, 500), gif=args.gif, png_dir=args.png_dir,
-                        fps=fps, options=options)
+        n = export.export(rec, indices, size=args.size or (800, 500), gif=args.gif, png_dir=args.png_dir,
+                          fps=fps, options=options)
         where = args.gif if args.gif is not None else args.png_dir
         print(f"wrote {n} frames ({rec.times[indices[0]]:g}-{rec.times[indices[-1]]:g} s simulated) to {where}")
         return 0
+    from .view import window
+
     try:
-        return view.run_replay(rec, speed=args.speed or 10.0, size=args.size or (1100, 700),
-                               fps=args.fps or 30.0, seconds=args.seconds, t_from=args.t_from,
-                               t_to=args.t_to, options=options)
-    except view.WindowError as exc:
+        return window.run_replay(rec, speed=args.speed or 10.0, size=args.size or (1100, 700),
+                                 fps=args.fps or 30.0, seconds=args.seconds, t_from=args.t_from,
+                                 t_to=args.t_to, options=options)
+    except window.WindowError as exc:
         return _fail("replay", str(exc)) - 1

@@ -11,6 +11,7 @@ import math
 from dataclasses import asdict
 
 import msgpack
+import msgspec
 
 from pega_core.interface import Action, Command, GenerationRecord, Phase, Sense
 
@@ -189,17 +190,47 @@ def decode_status(raw: bytes, n_bits: int | None = None) -> GenerationRecord:
 
 
 # -- world state and end -----------------------------------------------------------------------
+class RobotRow(msgspec.Struct, array_like=True, frozen=True):
+    """One robot of a state map. On the wire (and in states.msgpack) it stays the list
+    ``[id, x, y, heading, phase, alive, ir_left, ir_right, beacon]``; decoded, its fields have names.
+    A shorter row (an older recording) takes the defaults of the fields it lacks."""
+
+    id: int
+    x: float
+    y: float
+    heading: float
+    phase: int = 0
+    alive: bool = True
+    ir_left: bool = False
+    ir_right: bool = False
+    beacon: bool = False
+
+
 def encode_state(snapshot: dict) -> bytes:
     """{tick, t_sim, tps, run, robots: [[id, x, y, heading, phase, alive, ir_left, ir_right, beacon]...],
     light: [x, y], links: [[src, dst]...], arena: {...}, dead: [ids], done: [ids], counters: {...}}."""
     return _pack(snapshot)
 
 
+def with_robot_rows(state: dict) -> dict:
+    """A state map (decoded from the bus, recorded in states.msgpack, or a world snapshot) whose
+    robots are ``RobotRow``s: ``state`` itself when they are already, else a shallow copy."""
+    if not isinstance(state, dict):
+        raise BadMessage("not_a_map")
+    rows = _field(state, "robots", list)
+    if all(type(r) is RobotRow for r in rows):
+        return state
+    try:
+        return {**state, "robots": msgspec.convert(rows, list[RobotRow])}
+    except msgspec.ValidationError as exc:
+        raise BadMessage("bad_field", f"robots: {exc}") from None
+
+
 def decode_state(raw: bytes) -> dict:
+    """A state map with its robots as ``RobotRow``s."""
     obj = _unpack(raw)
     _field(obj, "tick", int)
-    _field(obj, "robots", list)
-    return obj
+    return with_robot_rows(obj)
 
 
 def encode_end(run: int, reason: str) -> bytes:

@@ -1,4 +1,4 @@
-"""The arena view (deploy/view.py, deploy/view_cli.py), headless: SDL's dummy video driver."""
+"""The arena view (deploy/view/, deploy/view_cli.py), headless: SDL's dummy video driver."""
 
 from __future__ import annotations
 
@@ -12,6 +12,13 @@ from pathlib import Path
 
 import pytest
 
+from deploy.view import theme
+from deploy.view.controls import Controls
+from deploy.view.geometry import ViewOptions
+from deploy.view.model import ColonyStats, LiveModel
+from deploy.view.recording import Recording
+from deploy.view.render import Renderer, render, render_live, render_recorded
+from deploy.view.window import _live_overlay
 from services import bus, keys, wire
 from services.config import from_dict
 from services.records import read_records, read_states, run_dir
@@ -24,14 +31,12 @@ ARENA = {"w": 3.0, "h": 3.0, "robot_r": 0.08, "lamp_r": 0.15, "ir_angle_deg": 30
 
 @pytest.fixture
 def view(monkeypatch):
+    """pygame on SDL's dummy drivers, fonts ready."""
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
-    from deploy import view as module
-
     import pygame
 
     pygame.font.init()
-    return module
 
 
 def _surface(size=SIZE):
@@ -66,83 +71,83 @@ def test_robots_are_drawn_where_the_state_puts_them(view):
               (2, 2.55, 1.65, -2.0, 2, True, False, False, False)]
     fitness = {0: 10.0, 1: 90.0}
     surf = _surface()
-    view.render(surf, _state(robots), fitness, view.ViewOptions())
-    expected = {0: view.fitness_colour(10.0), 1: view.fitness_colour(90.0), 2: view.UNKNOWN_FITNESS}
+    render(surf, _state(robots), fitness, ViewOptions())
+    expected = {0: theme.fitness_colour(10.0), 1: theme.fitness_colour(90.0), 2: theme.UNKNOWN_FITNESS}
     assert len(set(expected.values())) == 3
     for rid, x, y, hd, *_ in robots:
         assert _body_pixel(surf, x, y, hd) == expected[rid], f"robot {rid} not drawn at ({x}, {y})"
     # the floor where no robot is, and the lamp and the box where the state and arena put them
-    assert tuple(surf.get_at(_screen(1.7, 1.1)[:2]))[:3] == view.FLOOR
-    assert tuple(surf.get_at(_screen(2.6, 0.4)[:2]))[:3] == view.LAMP
-    assert tuple(surf.get_at(_screen(2.3, 2.3)[:2]))[:3] == view.BOX
+    assert tuple(surf.get_at(_screen(1.7, 1.1)[:2]))[:3] == theme.FLOOR
+    assert tuple(surf.get_at(_screen(2.6, 0.4)[:2]))[:3] == theme.LAMP
+    assert tuple(surf.get_at(_screen(2.3, 2.3)[:2]))[:3] == theme.BOX
 
     # the same robots moved: drawn at their new places, the old places are floor again
     moved = [(rid, x, y, hd, *rest) for (rid, _, _, hd, *rest), (x, y) in
              zip(robots, [(1.8, 1.15), (0.65, 1.4), (1.35, 0.3)])]
-    view.render(surf, _state(moved), fitness, view.ViewOptions())
+    render(surf, _state(moved), fitness, ViewOptions())
     for (rid, x, y, hd, *_), (_, mx, my, _, *_) in zip(robots, moved):
         assert _body_pixel(surf, mx, my, hd) == expected[rid]
-        assert _body_pixel(surf, x, y, hd) == view.FLOOR
+        assert _body_pixel(surf, x, y, hd) == theme.FLOOR
 
 
 def test_following_a_robot_centres_and_zooms_on_it(view):
     robots = [(0, 0.5, 0.5, 0.0, 0, True, False, False, False), (4, 2.0, 2.5, 0.0, 0, True, False, False, False)]
     surf = _surface()
-    tf = view.render(surf, _state(robots), {4: 55.0}, view.ViewOptions(follow=4, zoom=3.0))
+    tf = render(surf, _state(robots), {4: 55.0}, ViewOptions(follow=4, zoom=3.0))
     assert tf.to_screen(2.0, 2.5) == (250, 250)
     r_px = 0.08 * 3.0 * (500 - 24) / 3.0
-    assert tuple(surf.get_at((250 - round(r_px / 2), 250)))[:3] == view.fitness_colour(55.0)
-    assert tuple(surf.get_at((250 + round(r_px) + 3, 250)))[:3] == view.FOLLOW  # the follow ring
+    assert tuple(surf.get_at((250 - round(r_px / 2), 250)))[:3] == theme.fitness_colour(55.0)
+    assert tuple(surf.get_at((250 + round(r_px) + 3, 250)))[:3] == theme.FOLLOW  # the follow ring
 
 
 def test_dead_robot_is_drawn_differently(view):
     alive = [(0, 1.0, 1.0, 0.0, 0, True, False, False, False)]
     surf = _surface()
-    view.render(surf, _state(alive), {0: 80.0}, view.ViewOptions())
-    assert _body_pixel(surf, 1.0, 1.0, 0.0) == view.fitness_colour(80.0)
+    render(surf, _state(alive), {0: 80.0}, ViewOptions())
+    assert _body_pixel(surf, 1.0, 1.0, 0.0) == theme.fitness_colour(80.0)
     for state in (_state([(0, 1.0, 1.0, 0.0, 3, False, False, False, False)]),
                   _state(alive, dead=[0])):
-        view.render(surf, state, {0: 80.0}, view.ViewOptions())
-        assert _body_pixel(surf, 1.0, 1.0, 0.0) == view.DEAD_FILL
+        render(surf, state, {0: 80.0}, ViewOptions())
+        assert _body_pixel(surf, 1.0, 1.0, 0.0) == theme.DEAD_FILL
         sx, sy, scale = _screen(1.0, 1.0)
         d = round(0.08 * scale * 0.35)
-        assert tuple(surf.get_at((sx - d, sy - d)))[:3] == view.DEAD_MARK
+        assert tuple(surf.get_at((sx - d, sy - d)))[:3] == theme.DEAD_MARK
 
 
 def test_triggered_ir_rays_and_active_links_are_lit(view):
     # robot 0 faces +x with its left IR triggered; robot 1 faces it with nothing triggered; 0 -> 1 link
     robots = [(0, 1.0, 1.6, 0.0, 2, True, True, False, True), (1, 1.6, 1.6, math.pi, 2, True, False, False, True)]
     surf = _surface()
-    view.render(surf, _state(robots, links=[(0, 1)]), {}, view.ViewOptions())
+    render(surf, _state(robots, links=[(0, 1)]), {}, ViewOptions())
     a = math.radians(30.0)
 
     def ray_mid(x, y, heading, side):
         d = 0.08 + 0.1
         return _screen(x + d * math.cos(heading + side * a), y + d * math.sin(heading + side * a))[:2]
 
-    assert tuple(surf.get_at(ray_mid(1.0, 1.6, 0.0, +1)))[:3] == view.RAY_ON
-    assert tuple(surf.get_at(ray_mid(1.0, 1.6, 0.0, -1)))[:3] == view.RAY_OFF
-    assert tuple(surf.get_at(ray_mid(1.6, 1.6, math.pi, +1)))[:3] == view.RAY_OFF
-    assert tuple(surf.get_at(_screen(1.3, 1.6)[:2]))[:3] == view.LINK
-    view.render(surf, _state(robots), {}, view.ViewOptions())
-    assert tuple(surf.get_at(_screen(1.3, 1.6)[:2]))[:3] == view.FLOOR
+    assert tuple(surf.get_at(ray_mid(1.0, 1.6, 0.0, +1)))[:3] == theme.RAY_ON
+    assert tuple(surf.get_at(ray_mid(1.0, 1.6, 0.0, -1)))[:3] == theme.RAY_OFF
+    assert tuple(surf.get_at(ray_mid(1.6, 1.6, math.pi, +1)))[:3] == theme.RAY_OFF
+    assert tuple(surf.get_at(_screen(1.3, 1.6)[:2]))[:3] == theme.LINK
+    render(surf, _state(robots), {}, ViewOptions())
+    assert tuple(surf.get_at(_screen(1.3, 1.6)[:2]))[:3] == theme.FLOOR
 
 
 def test_caches_never_change_a_pixel(view):
     state = _state([(i, 0.3 + 0.2 * i, 0.3 + 0.15 * i, 0.3 * i, i % 4, i != 5, i % 2 == 0, i % 3 == 0, i % 4 == 1)
                     for i in range(12)], links=[(1, 2)], dead=[5])
-    stats = view.ColonyStats()
+    stats = ColonyStats()
     for g in range(3):
         for i in range(12):
             stats.add({"run": 0, "robot": i, "generation": g, "t_sim": 15.0 * g, "fitness": 7.0 * i,
                        "best_fitness": 8.0 * i})
-    for options in (view.ViewOptions(), view.ViewOptions(zoom=8.0, follow=3)):
+    for options in (ViewOptions(), ViewOptions(zoom=8.0, follow=3)):
         a, b, c = _surface(), _surface(), _surface()
-        view.Renderer().render(a, state, stats.fitness_by_robot(), options, stats)
-        warm = view.Renderer()
+        Renderer().render(a, state, stats.fitness_by_robot(), options, stats)
+        warm = Renderer()
         warm.render(b, state, stats.fitness_by_robot(), options, stats)
         warm.render(b, state, stats.fitness_by_robot(), options, stats)
-        view.render(c, state, stats.fitness_by_robot(), options, stats)
+        render(c, state, stats.fitness_by_robot(), options, stats)
         assert a.get_buffer().raw == b.get_buffer().raw == c.get_buffer().raw
 
 
@@ -163,11 +168,11 @@ def test_replay_renders_the_frames_the_live_view_drew(view, recorded):
     states = read_states(run_dir(recorded, 0) / "states.msgpack")
     records = read_records(recorded / "generations.jsonl")
     assert len(states) >= 20 and len(records) == 4
-    rec = view.Recording.load(recorded, 0)
+    rec = Recording.load(recorded, 0)
     assert len(rec) == len(states)
     n_bits = get_task("phototaxis").layout.n_bits
-    model = view.LiveModel()
-    options = view.ViewOptions(title="same")
+    model = LiveModel()
+    options = ViewOptions(title="same")
     fed, with_fitness, distinct = 0, 0, set()
     live, replay = _surface(), _surface()
     pending = sorted(records, key=lambda r: r["t_sim"])
@@ -177,38 +182,39 @@ def test_replay_renders_the_frames_the_live_view_drew(view, recorded):
             model.on_status_bytes(wire.encode_status(wire.decode_record_dict(pending[fed], n_bits)))
             fed += 1
         model.on_state_bytes(wire.encode_state(state))
-        model.render(live, options)
-        rec.render(replay, i, options)
+        render_live(live, model, options)
+        render_recorded(replay, rec, i, options)
         assert live.get_buffer().raw == replay.get_buffer().raw, f"frame {i} differs"
         distinct.add(hash(replay.get_buffer().raw))
         if rec.stats_at(i).latest:
             with_fitness += 1
             # replay colours robots by the records with t_sim <= the frame's t_sim
-            for row in state["robots"]:
-                latest = [r for r in records if r["robot"] == row[0] and r["t_sim"] <= state["t_sim"]]
-                if latest and row[5]:
-                    want = view.fitness_colour(max(latest, key=lambda r: r["generation"])["fitness"])
-                    assert _body_pixel(replay, row[1], row[2], row[3]) == want
+            for row in wire.with_robot_rows(state)["robots"]:
+                latest = [r for r in records if r["robot"] == row.id and r["t_sim"] <= state["t_sim"]]
+                if latest and row.alive:
+                    want = theme.fitness_colour(max(latest, key=lambda r: r["generation"])["fitness"])
+                    assert _body_pixel(replay, row.x, row.y, row.heading) == want
     assert with_fitness > 0 and len(distinct) > len(states) // 2
     # seeking backwards rebuilds the statistics of that frame
-    rec.render(replay, 0, options)
+    render_recorded(replay, rec, 0, options)
     assert not rec.stats_at(0).latest
 
 
 def test_live_model_waits_then_keeps_the_last_frame_when_the_colony_ends(view):
-    model = view.LiveModel()
-    controls = view.Controls(view.ViewOptions())
-    assert view._live_overlay(model, controls, "tcp/127.0.0.1:1", "c", {"session": object()})[0] == \
+    model = LiveModel()
+    controls = Controls(ViewOptions())
+    assert _live_overlay(model, controls, "tcp/127.0.0.1:1", "c", {"session": object()})[0] == \
         "waiting for colony state"
     state = _state([(0, 1.0, 1.0, 0.0, 0, True, False, False, False)])
     model.on_state_bytes(wire.encode_state(state))
     model.on_end_bytes(wire.encode_end(0, "done"))
     assert model.pump()
-    assert view._live_overlay(model, controls, "ep", "c", {"session": object()})[0] == "ended"
-    assert model.state == state
+    assert _live_overlay(model, controls, "ep", "c", {"session": object()})[0] == "ended"
+    named = wire.with_robot_rows(state)
+    assert model.state == named and model.state["robots"][0].alive
     model.on_state_bytes(b"\xc1 not msgpack")  # a bad payload keeps the last good frame
     model.pump()
-    assert model.state == state
+    assert model.state == named
 
 
 def test_replay_gif_and_png_export(view, recorded, tmp_path):
@@ -229,9 +235,9 @@ def test_replay_gif_and_png_export(view, recorded, tmp_path):
         assert im.info["duration"] == 200
         # the first frame of the GIF is the renderer's frame of the state at t=5 (palette-exact)
         first = im.convert("RGB")
-    rec = view.Recording.load(recorded, 0)
+    rec = Recording.load(recorded, 0)
     surf = _surface((800, 500))
-    rec.render(surf, rec.index_at(5.0), view.ViewOptions(title=f"pega  {recorded.name}"))
+    render_recorded(surf, rec, rec.index_at(5.0), ViewOptions(title=f"pega  {recorded.name}"))
     import pygame
 
     import numpy as np
@@ -321,20 +327,8 @@ def test_pega_view_starts_before_the_colony_and_keeps_the_ended_frame(recorded, 
 
     img = pygame.image.load(str(snap))
     assert img.get_size() == (800, 500)
-    assert _body_pixel(img, 0.4, 2.6, 0.0) == _fitness_colour(90.0)
-    assert _body_pixel(img, 2.6, 2.6, 0.0) == _dead_fill()
-
-
-def _fitness_colour(f):
-    from deploy.view import fitness_colour
-
-    return fitness_colour(f)
-
-
-def _dead_fill():
-    from deploy.view import DEAD_FILL
-
-    return DEAD_FILL
+    assert _body_pixel(img, 0.4, 2.6, 0.0) == theme.fitness_colour(90.0)
+    assert _body_pixel(img, 2.6, 2.6, 0.0) == theme.DEAD_FILL
 
 
 def test_keys_pause_zoom_follow_and_quit(view, recorded):
@@ -343,8 +337,8 @@ def test_keys_pause_zoom_follow_and_quit(view, recorded):
     from deploy.cli import main
 
     state = _state([(i, 0.3 + 0.2 * i, 1.0, 0.0, 0, True, False, False, False) for i in (0, 1, 2, 12)])
-    options = view.ViewOptions()
-    c = view.Controls(options)
+    options = ViewOptions()
+    c = Controls(options)
 
     def key(k, unicode="", mod=0):
         return c.handle(pygame.event.Event(pygame.KEYDOWN, key=k, mod=mod, unicode=unicode), state)
@@ -382,3 +376,35 @@ def test_run_with_view_opens_the_view_on_its_colony(tmp_path, monkeypatch):
     bad = subprocess.run([sys.executable, "-m", "deploy.cli", "run", "--transport", "inproc", "--view",
                           "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "--view needs --transport zenoh" in bad.stderr
+
+
+def test_the_view_model_imports_no_pygame():
+    code = ("import sys; import deploy.view.model, deploy.view.recording, deploy.view.theme; "
+            "assert not [m for m in sys.modules if m.startswith('pygame')], 'pygame imported'")
+    res = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO)),
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+
+
+def test_state_rows_have_names_and_older_short_rows_still_load(view, tmp_path):
+    import msgpack
+
+    state = _state([(0, 1.0, 1.0, 0.5, 2, True, True, False, True)])
+    raw = wire.encode_state(state)
+    assert msgpack.unpackb(raw)["robots"] == [[0, 1.0, 1.0, 0.5, 2, True, True, False, True]]  # still a list
+    row = wire.decode_state(raw)["robots"][0]
+    assert (row.id, row.x, row.y, row.heading, row.phase, row.alive, row.ir_left, row.ir_right, row.beacon) == \
+        (0, 1.0, 1.0, 0.5, 2, True, True, False, True)
+    with pytest.raises(wire.BadMessage):
+        wire.decode_state(wire.encode_state(dict(state, robots=[[0, 1.0, 1.0]])))
+    # a recording whose rows lack the trailing fields: they take their defaults
+    old = dict(state, robots=[[0, 1.0, 1.0, 0.0], [1, 2.0, 2.0, 0.0, 1, False]])
+    (tmp_path / "states.msgpack").write_bytes(msgpack.packb(old) * 2)
+    rec = Recording.load(tmp_path)
+    short, dead = rec.states[0]["robots"]
+    assert (short.phase, short.alive, short.ir_left, short.ir_right, short.beacon) == (0, True, False, False, False)
+    assert (dead.phase, dead.alive) == (1, False)
+    surf = _surface()
+    render_recorded(surf, rec, 0, ViewOptions())
+    assert _body_pixel(surf, 1.0, 1.0, 0.0) == theme.UNKNOWN_FITNESS
+    assert _body_pixel(surf, 2.0, 2.0, 0.0) == theme.DEAD_FILL
