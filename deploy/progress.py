@@ -10,6 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.text import Text
 
 from pega_core.interface import PHASE_NAMES, GenerationRecord
+from services import wire
 
 from .report_table import fitted
 
@@ -37,6 +38,8 @@ class ColonyView:
         self.progress.update(self.task, completed=self.done_records)
 
     def on_state(self, snap: dict) -> None:
+        """A state map, from the bus (robots as ``wire.RobotRow``) or the inproc loop (as lists)."""
+        snap = wire.with_robot_rows(snap)
         with self.lock:
             self.state = snap
 

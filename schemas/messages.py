@@ -93,13 +93,15 @@ class ActMsg(Struct, frozen=True,
 
 # -- world state --------------------------------------------------------------------------------
 class RobotRow(Struct, frozen=True, array_like=True):
-    """One robot in a state message, sent as a list; viewers read it by name."""
+    """One robot of a state message. On the wire (and in states.msgpack) it stays the list
+    ``[id, x, y, heading, phase, alive, ir_left, ir_right, beacon]``; decoded, its fields have
+    names. A shorter row (an older recording) takes the defaults of the fields it lacks."""
 
     id: int
     x: float
     y: float
     heading: float
-    phase: int
+    phase: int = 0
     alive: bool = True
     ir_left: bool = False
     ir_right: bool = False

@@ -85,6 +85,17 @@ def encode_state(snapshot: dict) -> bytes:
     return _encode(snapshot)
 
 
+def with_robot_rows(state: dict) -> dict:
+    """A state map (decoded from the bus, recorded in states.msgpack, or a world snapshot) checked
+    against StateMsg, its robots ``RobotRow``s: ``state`` itself when they are already."""
+    if isinstance(state, dict) and all(type(r) is RobotRow for r in state.get("robots", ())) and "tick" in state:
+        return state
+    try:
+        return msgspec.structs.asdict(msgspec.convert(state, StateMsg))
+    except msgspec.ValidationError as exc:
+        raise BadMessage("not_a_map" if not isinstance(state, dict) else "bad_field", str(exc)[:120]) from None
+
+
 def decode_state(raw: bytes) -> dict:
     """A validated StateMsg as a dict (fields by key); its ``robots`` are RobotRow, read by name."""
     return msgspec.structs.asdict(decode(StateMsg, raw))
