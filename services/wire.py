@@ -11,7 +11,7 @@ import msgspec
 
 from pega_core.interface import Command, GenerationRecord, Sense
 from schemas.messages import (MAX_FRAME, MAX_FRAMES, RECORD_FIELDS, ActMsg, BadMessage, ConfigMsg, EndMsg,  # noqa: F401
-                              Record, RobotRow, SenseMsg, StateMsg, check_bits, decode, encoder)
+                              Record, RobotRow, SenseMsg, StateMsg, check_bits, decode, encoder, kind_of)
 
 _encode = encoder.encode
 
@@ -71,6 +71,14 @@ def record_to_dict(r: GenerationRecord) -> dict:
 
 def encode_status(r: GenerationRecord) -> bytes:
     return _encode(_record_msg(r))
+
+
+def decode_record_dict(d: dict, n_bits: int | None = None) -> GenerationRecord:
+    """A record given as a dict (a generations.jsonl line), validated like a status message."""
+    try:
+        return _record(check_bits(msgspec.convert(d, Record), n_bits))
+    except msgspec.ValidationError as exc:
+        raise BadMessage(kind_of(exc, record_root=True), str(exc)[:120]) from None
 
 
 def decode_status(raw: bytes, n_bits: int | None = None) -> GenerationRecord:

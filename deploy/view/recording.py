@@ -34,7 +34,8 @@ class Recording:
 
     @classmethod
     def load(cls, directory: Path, run: int = 0) -> "Recording":
-        from services.records import read_records, read_states, run_dir
+        from schemas.rundir import read_records
+        from services.records import read_states, run_dir
 
         directory = Path(directory)
         if not directory.is_dir():
