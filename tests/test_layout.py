@@ -1,0 +1,108 @@
+"""The house rules, checked on the source: no import circles, imports run one way, small modules.
+
+Every import counts, also those inside functions (a lazy import is still a dependency: the CLI
+modules once imported each other that way).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("pega_core", "world", "schemas", "services", "deploy", "analysis")
+#: What each package may import of the project (deploy -> services -> schemas -> world -> pega_core).
+ALLOWED = {
+    "pega_core": {"pega_core"},
+    "world": {"world", "pega_core"},
+    "schemas": {"schemas", "world", "pega_core"},
+    "analysis": {"analysis", "schemas", "world", "pega_core"},
+    "services": {"services", "schemas", "world", "pega_core"},
+    "deploy": {"deploy", "services", "schemas", "world", "pega_core", "analysis"},
+}
+MAX_LINES = 430
+
+
+def modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for path in (ROOT / pkg).rglob("*.py"):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return out
+
+
+def imports(name: str, path: Path, known: set[str]) -> set[str]:
+    """Project modules that ``name`` imports, anywhere in its body."""
+    is_pkg = path.name == "__init__.py"
+    base = name.split(".") if is_pkg else name.split(".")[:-1]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            root = ".".join(base[: len(base) - node.level + 1]) if node.level else ""
+            mod = ".".join(p for p in (root, node.module or "") if p)
+            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+        else:
+            continue
+        for t in targets:
+            while t and t not in known:
+                t = t.rpartition(".")[0]
+            if t and t != name:
+                found.add(t)
+    return found
+
+
+def graph() -> dict[str, set[str]]:
+    mods = modules()
+    known = set(mods)
+    # a package's __init__ importing its own submodules is not a circle between modules
+    return {m: {t for t in imports(m, p, known) if not (p.name == "__init__.py" and t.startswith(m + "."))}
+            for m, p in mods.items()}
+
+
+def test_no_import_circle():
+    g = graph()
+    state: dict[str, int] = {}
+    stack: list[str] = []
+    cycles = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for t in sorted(g.get(m, ())):
+            if state.get(t) == 1:
+                cycles.append(stack[stack.index(t):] + [t])
+            elif t not in state:
+                visit(t)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(g):
+        if m not in state:
+            visit(m)
+    assert not cycles, "import circles: " + "; ".join(" -> ".join(c) for c in cycles)
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_imports_run_one_way(pkg):
+    wrong = sorted(f"{m} imports {t}" for m, ts in graph().items() if m.split(".")[0] == pkg
+                   for t in ts if t.split(".")[0] not in ALLOWED[pkg])
+    assert not wrong, wrong
+
+
+def test_pure_packages_know_nothing_of_the_bus():
+    for m, path in modules().items():
+        if m.split(".")[0] in ("pega_core", "world", "schemas", "analysis"):
+            tree = ast.parse(path.read_text())
+            names = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+            names |= {(n.module or "").split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+            assert "zenoh" not in names, f"{m} imports zenoh"
+
+
+def test_modules_are_small():
+    big = {m: n for m, p in modules().items() if (n := len(p.read_text().splitlines())) > MAX_LINES}
+    assert not big, f"modules over {MAX_LINES} lines: {big}"
