@@ -150,3 +150,37 @@ def test_remote_robot_with_monitor_and_view_attached(tmp_path, fast, reaper):
     assert "colony cmds" in mon_out
     view.communicate(timeout=60)
     assert view.returncode == 0 and (tmp_path / "v.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("width", [80, 120])
+def test_summary_and_progress_tables_fit_the_terminal(width):
+    """At 80 columns every header stays whole (no '…') and no line runs past the edge."""
+    import io
+
+    from rich.console import Console
+
+    from deploy.progress import ColonyView
+    from deploy.report_table import print_summary
+    from pega_core.interface import GenerationRecord
+
+    run = {"run": 0, "end": "all_dead", "ticks": 123456, "t_sim": 12345.6, "wall_s": 1234.5, "ticks_per_s": 12345.0,
+           "first5_mean": 45.12, "last5_mean": 67.89, "final_best_mean": 88.8, "world": {"deaths": 3},
+           "transport": {"dropped": {"bad_field": 2}}}
+    buf = io.StringIO()
+    console = Console(file=buf, width=width, force_terminal=False)
+    print_summary({"transport": "zenoh", "runs": [run, {**run, "run": 1}], "wall_s": 2.0}, Path("runs/x"), console)
+    view = ColonyView(3, 30, 1, title="avoidance", width=width)
+    view.on_record(GenerationRecord(1, 4, 10.0, 55.5, 70.1, "0101", "0111", 2, "crossover", 3.0, 12, 0))
+    view.on_state({"tick": 99999, "t_sim": 9999.9, "tps": 1234.5, "robots": [], "dead": [2],
+                   "counters": {"deaths": 1, "rejoins": 0, "deadlines_missed": 4, "dropped": {"not_msgpack": 7}}})
+    console.print(view.table())
+    text = buf.getvalue()
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= width
+    assert "…" not in text
+    for header in ("run", "end", "ticks", "sim min", "wall s", "tick/s", "F 1-5", "F -5", "best", "dead", "drop",
+                   "robot", "gen", "state", "fitness", "last event", "partner", "retx"):
+        assert header in text
+    health = [line for line in lines if "deaths 1" in line]
+    assert health and "dropped not_msgpack 7" in " ".join(lines)
+    assert all(line.startswith("deaths") for line in health), "the health line runs into other text"
