@@ -35,6 +35,9 @@ from .records import robot_checkpoint_path, robot_checkpoints
 from .zenoh_transport import DropCounter
 
 log = logging.getLogger("pega.robot")
+#: How long a robot asked to stop waits for the world to acknowledge its last act (by a newer
+#: sense or the end of the run); the launcher's SIGTERM grace is 5 s.
+LEAVE_GRACE_S = 2.0
 
 
 class RobotNode:
@@ -52,7 +55,10 @@ class RobotNode:
         self.drops = DropCounter(log)
         self.last_tick = -1
         self.lock = threading.Lock()
-        self.done = threading.Event()
+        self.done = threading.Event()  # the run is over (world/end)
+        self.leaving = threading.Event()  # asked to stop (SIGINT / SIGTERM): answer nothing more
+        self.acked = threading.Event()  # while leaving: the world has sent a newer sense, or ended
+        self.wake = threading.Event()  # the main thread's: the run ended or a stop was asked
         self.closed = False
         self.world_gone_since: float | None = time.monotonic()  # not seen yet
         self.act_pub = session.declare_publisher(keys.act(colony, robot), congestion_control=bus.BLOCK)
@@ -77,6 +83,11 @@ class RobotNode:
                 if sense.tick <= self.last_tick:
                     self.drops.drop("stale_tick", f"tick {sense.tick} after {self.last_tick}")
                     return
+                if self.leaving.is_set():
+                    # The world sends tick T+1 only once it has our act of T: nothing of ours is
+                    # in flight any more, so the token may go (it would overtake the act).
+                    self.acked.set()
+                    return
                 self.last_tick = sense.tick
                 if checkpoint and self.state_path is not None:
                     save_checkpoint(self.state_path, sense.tick, self.brain)
@@ -99,6 +110,8 @@ class RobotNode:
             self.drops.drop(exc.kind, "on end key")
             return
         self.done.set()
+        self.acked.set()
+        self.wake.set()
 
     def on_world(self, sample) -> None:
         self.world_gone_since = None if sample.kind == zenoh.SampleKind.PUT else time.monotonic()
@@ -107,6 +120,15 @@ class RobotNode:
         """Has the world's token been gone (or never seen) for ``timeout_s``?"""
         since = self.world_gone_since
         return since is not None and time.monotonic() - since >= timeout_s
+
+    def leave(self, grace_s: float) -> None:
+        """Stop answering, then wait (at most ``grace_s``) until the world shows it has our last
+        act, by sending a newer sense or ending the run. Zenoh sends a token's undeclaration
+        ahead of queued data, so leaving at once could let the world see the robot gone before
+        its last act, with the record in it, arrived."""
+        with self.lock:
+            self.leaving.set()
+        self.acked.wait(grace_s)
 
     def close(self) -> None:
         """Leave: a tick being answered is answered first (its act, with any record, goes out
@@ -168,15 +190,23 @@ def main(argv: list[str] | None = None) -> int:
         args.state.parent.mkdir(parents=True, exist_ok=True)
     with bus.open_client(args.connect, lease_ms=cfg.run.lease_ms, credentials=args.credentials) as session:
         node = RobotNode(session, colony, args.id, args.run, brain, args.state, resend_last=args.resume)
+        stop = threading.Event()
+
+        def on_signal(*_) -> None:
+            stop.set()
+            node.wake.set()
+
         for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, lambda *_: node.done.set())
+            signal.signal(sig, on_signal)
         orphan = cfg.run.orphan_timeout_s
-        while not node.done.wait(min(1.0, orphan / 4)):
+        while not node.wake.wait(min(1.0, orphan / 4)):
             if node.orphaned(orphan):
                 log.warning("the world has been gone for %.0f s; leaving", orphan)
                 break
+        if stop.is_set() and not node.done.is_set():
+            node.leave(LEAVE_GRACE_S)
         node.close()
-    return 0 if node.done.is_set() else 3
+    return 0 if node.done.is_set() or stop.is_set() else 3
 
 
 if __name__ == "__main__":
