@@ -140,7 +140,7 @@ def test_remote_robot_with_monitor_and_view_attached(tmp_path, fast, reaper):
     view = popen("view", "--connect", ep, "--colony", "cmds", "--exit-on-end", "--snapshot",
                  tmp_path / "v.png", "--priority", "normal", reaper=reaper, env=env)
     mon = popen("monitor", "--connect", ep, "--colony", "cmds", "--robots", 2, "--seconds", 3, reaper=reaper)
-    robots = ok(pega("robots", "--connect", ep, "--colony", "cmds", "--ids", 1, "--idle", 30))
+    robots = ok(pega("robots", "--connect", ep, "--colony", "cmds", "--ids", 1, "--idle", 8))
     _, err = world.communicate(timeout=240)
     assert world.returncode == 0, err
     assert {r["robot"] for r in read_records(out / "generations.jsonl")} == {0, 1}
