@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from schemas.atomic import write_json_atomic, write_text_atomic
+from pega.schemas.atomic import write_json_atomic, write_text_atomic
 
 from . import figures, tables
 from .rundata import RunData, load_run

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pega_core.genome import str_to_bits
-from pega_core.tasks import Task, get_task
-from schemas.config import ColonyConfig, load
-from schemas.rundir import read_records
+from pega.core.genome import str_to_bits
+from pega.core.tasks import Task, get_task
+from pega.schemas.config import ColonyConfig, load
+from pega.schemas.rundir import read_records
 
 
 @dataclass

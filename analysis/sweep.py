@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from schemas.atomic import write_json_atomic, write_text_atomic  # noqa: E402
+from pega.schemas.atomic import write_json_atomic, write_text_atomic  # noqa: E402
 
 from .rundata import RunData, load_run  # noqa: E402
 

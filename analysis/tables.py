@@ -6,7 +6,7 @@ from collections import Counter
 
 import numpy as np
 
-from pega_core.genome import Layout
+from pega.core.genome import Layout
 
 LABELS = {
     "light_front": "Strongest light ahead", "light_left": "Strongest light on left",

@@ -17,8 +17,8 @@ import msgpack
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from pega_core.interface import Command, GenerationRecord, Sense  # noqa: E402
-from services import wire  # noqa: E402
+from pega.core.interface import Command, GenerationRecord, Sense  # noqa: E402
+from pega.services import wire  # noqa: E402
 
 
 def _old_decode_act(raw: bytes, n_bits: int):

@@ -15,8 +15,8 @@ import signal
 import sys
 import threading
 
-from pega_core.interface import Action, Command, Phase
-from services import bus, keys, wire
+from pega.core.interface import Action, Command, Phase
+from pega.services import bus, keys, wire
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,11 +10,11 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from analysis.report import summarise
-from analysis.rundata import load_run
-from analysis.tables import association_counts, markdown
-from deploy.launcher import launch
-from schemas.config import ColonyConfig
+from pega.analysis.report import summarise
+from pega.analysis.rundata import load_run
+from pega.analysis.tables import association_counts, markdown
+from pega.deploy.launcher import launch
+from pega.schemas.config import ColonyConfig
 
 
 def one_seed(seed: int, runs: int, generations: int, jobs: int) -> str:

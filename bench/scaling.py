@@ -45,10 +45,10 @@ from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
 from bench.ticks import ECHO, colony_run, echo_run, run_header  # noqa: E402
-from pega_core import protocol  # noqa: E402
-from pega_core.interface import Action, Command, Sense  # noqa: E402
-from world import World, WorldConfig  # noqa: E402
-from world.arena import config_for_density  # noqa: E402
+from pega.core import protocol  # noqa: E402
+from pega.core.interface import Action, Command, Sense  # noqa: E402
+from pega.world import World, WorldConfig  # noqa: E402
+from pega.world.arena import config_for_density  # noqa: E402
 
 ZENOH_N = (2, 8, 32, 64)
 WORLD_N = (64, 256, 1024, 4096)

@@ -45,12 +45,12 @@ import msgpack  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from deploy.launcher import colony_pids  # noqa: E402
-from services import bus, keys  # noqa: E402
-from schemas.rundir import read_records
-from services.records import run_dir  # noqa: E402
+from pega.deploy.launcher import colony_pids  # noqa: E402
+from pega.services import bus, keys  # noqa: E402
+from pega.schemas.rundir import read_records
+from pega.services.records import run_dir  # noqa: E402
 
-CLI = [sys.executable, "-m", "deploy.cli"]
+CLI = [sys.executable, "-m", "pega.deploy.cli"]
 
 
 def rss_kb(pid: int) -> int | None:

@@ -42,10 +42,10 @@ import zenoh
 from rich.console import Console
 from rich.table import Table
 
-from deploy.launcher import launch, spawn, stop_all
-from pega_core.interface import Action, Command, Phase, Quadrant, Sense
-from services import bus, keys, wire
-from schemas.config import ColonyConfig
+from pega.deploy.launcher import launch, spawn, stop_all
+from pega.core.interface import Action, Command, Phase, Quadrant, Sense
+from pega.services import bus, keys, wire
+from pega.schemas.config import ColonyConfig
 
 # Generations per colony run (seed 1, phototaxis), chosen so that each run lasts ~10-20 s on the
 # 2-core development machine; --quick divides the run length by ~4-6. With a fixed seed the tick

@@ -44,12 +44,12 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from bench.ticks import machine_busy_s  # noqa: E402
-from deploy.view.geometry import ViewOptions  # noqa: E402
-from deploy.view.model import ColonyStats, LiveModel  # noqa: E402
-from deploy.view.render import render, render_live  # noqa: E402
-from deploy.launcher import launch  # noqa: E402
-from services import bus, wire  # noqa: E402
-from schemas.config import ColonyConfig  # noqa: E402
+from pega.deploy.view.geometry import ViewOptions  # noqa: E402
+from pega.deploy.view.model import ColonyStats, LiveModel  # noqa: E402
+from pega.deploy.view.render import render, render_live  # noqa: E402
+from pega.deploy.launcher import launch  # noqa: E402
+from pega.services import bus, wire  # noqa: E402
+from pega.schemas.config import ColonyConfig  # noqa: E402
 
 WINDOW = (1100, 700)
 TARGET_FPS = 30.0
@@ -114,7 +114,7 @@ def _spawn_view(endpoint: str, colony: str, log: Path, priority: str) -> subproc
     env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy",
                PYTHONPATH=os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p))
     with open(log, "ab") as err:
-        return subprocess.Popen([sys.executable, "-m", "deploy.cli", "view", "--connect", endpoint,
+        return subprocess.Popen([sys.executable, "-m", "pega.deploy.cli", "view", "--connect", endpoint,
                                  "--colony", colony, "--fps", str(TARGET_FPS), "--report", "--seconds", "600",
                                  "--priority", priority],
                                 stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL, env=env)

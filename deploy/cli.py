@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from schemas.config import ColonyConfig, ConfigError, load
+from pega.schemas.config import ColonyConfig, ConfigError, load
 
 from .cli_types import (LaunchOptions, Parser, ReproduceOptions, RunChanges, SweepOptions, colony_name,
                         endpoint, nonneg_int, positive_float, positive_int)
@@ -193,7 +193,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_experiment(args) -> int:
-    from analysis.report import write_report
+    from pega.analysis.report import write_report
 
     from .experiments import experiment_config
 
@@ -206,8 +206,8 @@ def cmd_experiment(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from analysis.report import write_report
-    from analysis.sweep import write_sweep_report
+    from pega.analysis.report import write_report
+    from pega.analysis.sweep import write_sweep_report
 
     try:
         if (Path(args.dir) / "sweep.json").exists():
@@ -268,11 +268,11 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `pega`: parse, run the subcommand's ``func``, map ConfigError to exit 2."""
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "robot":
-        from services.robot_node import main as robot_main
+        from pega.services.robot_node import main as robot_main
 
         return robot_main(argv[1:])
     if argv and argv[0] == "world":
-        from services.world_node import main as world_main
+        from pega.services.world_node import main as world_main
 
         return world_main(argv[1:])
     args = build_parser().parse_args(argv)

@@ -56,7 +56,7 @@ positive_float, nonneg_float = float_above(0.0, True), float_above(0.0, False)
 
 def endpoint(text: str) -> str:
     """An argparse type: a loopback-or-explicit Zenoh endpoint (services.bus.check_endpoint)."""
-    from services.bus import check_endpoint
+    from pega.services.bus import check_endpoint
 
     try:
         return check_endpoint(text)
@@ -66,7 +66,7 @@ def endpoint(text: str) -> str:
 
 def colony_name(text: str) -> str:
     """An argparse type: a colony name usable in key expressions."""
-    from services.keys import check_colony
+    from pega.services.keys import check_colony
 
     try:
         return check_colony(text)

@@ -6,8 +6,8 @@ import json
 import time
 from pathlib import Path
 
-from schemas.atomic import write_json_atomic, write_text_atomic
-from schemas.config import ColonyConfig, ConfigError, load
+from pega.schemas.atomic import write_json_atomic, write_text_atomic
+from pega.schemas.config import ColonyConfig, ConfigError, load
 
 from .cli_types import LaunchOptions, ReproduceOptions
 
@@ -32,7 +32,7 @@ def experiment_config(name: str) -> ColonyConfig:
 
 def reproduce(args: ReproduceOptions, console) -> int:
     """Run every experiment into <out>/<name> (skipping finished ones), report each, write <out>/README.md."""
-    from analysis.report import write_report
+    from pega.analysis.report import write_report
 
     from .runner import run_with_progress
 

@@ -18,14 +18,14 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
-from pega_core.brain import Brain
-from pega_core.tasks import get_task
-from services.colony import run_into
-from schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
-from services.inproc import InprocTransport
-from schemas.atomic import write_json_atomic, write_text_atomic
-from services.records import CHECKPOINT, merge_runs, read_checkpoint, robot_checkpoint_path, run_dir
-from services.listener import ColonyListener
+from pega.core.brain import Brain
+from pega.core.tasks import get_task
+from pega.services.colony import run_into
+from pega.schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
+from pega.services.inproc import InprocTransport
+from pega.schemas.atomic import write_json_atomic, write_text_atomic
+from pega.services.records import CHECKPOINT, merge_runs, read_checkpoint, robot_checkpoint_path, run_dir
+from pega.services.listener import ColonyListener
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -154,7 +154,7 @@ class ZenohColony:
     def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view,
                  lanes: int = 1, remote_ids: frozenset[int] = frozenset(), restart_dead: bool = False,
                  secure: bool = False):
-        from services import bus, keys, wire
+        from pega.services import bus, keys, wire
 
         self.cfg, self.out, self.view, self.lanes = cfg, out, view, lanes
         self.remote_ids = remote_ids
@@ -216,7 +216,7 @@ class ZenohColony:
                   "--colony", self.lane_name(lane)]
         logs = self.out / "logs"
         ck = read_checkpoint(run_dir(self.out, run)) if resume and not self.remote_ids else None
-        world = spawn("services.world_node", [*common, "--out", str(run_dir(self.out, run)),
+        world = spawn("pega.services.world_node", [*common, "--out", str(run_dir(self.out, run)),
                                               *(["--resume"] if ck else []), *self.credentials_args()],
                       logs / f"world-{run:03d}.log")
         self.current_run[lane] = run
@@ -243,7 +243,7 @@ class ZenohColony:
             args.append("--resume")
         if from_tick is not None:
             args += ["--from-checkpoint", str(from_tick)]
-        p = spawn("services.robot_node", args, self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log")
+        p = spawn("pega.services.robot_node", args, self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log")
         p.robot_id = robot
         return p
 

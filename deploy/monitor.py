@@ -10,8 +10,8 @@ from rich.console import Console
 
 def monitor(connect: str, colony: str, robots: int | None, seconds: float | None, credentials=None) -> int:
     """Show a live table of colony ``colony`` at ``connect``; ``credentials``: the monitor's file of a secure colony."""
-    from services import bus
-    from services.listener import ColonyListener
+    from pega.services import bus
+    from pega.services.listener import ColonyListener
 
     from .progress import ColonyView
 

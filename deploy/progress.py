@@ -9,8 +9,8 @@ from rich.live import Live
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.text import Text
 
-from pega_core.interface import PHASE_NAMES, GenerationRecord
-from services import wire
+from pega.core.interface import PHASE_NAMES, GenerationRecord
+from pega.services import wire
 
 from .report_table import fitted
 

@@ -13,8 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from schemas.atomic import write_text_atomic
-from schemas.config import ConfigError
+from pega.schemas.atomic import write_text_atomic
+from pega.schemas.config import ConfigError
 
 
 def parse_ids(text: str, robots: int | None = None) -> list[int]:
@@ -37,7 +37,7 @@ def parse_ids(text: str, robots: int | None = None) -> list[int]:
 
 
 def query_config(session, colony: str) -> dict | None:
-    from services import keys, wire
+    from pega.services import keys, wire
 
     for reply in session.get(keys.config(colony), timeout=2.0):
         if reply.ok is not None:
@@ -52,9 +52,9 @@ def credentials_for(credentials_dir: Path | None, robot: int) -> list[str]:
     """``--credentials DIR/robot-K.json`` for a secure colony's robot K (checked), else nothing."""
     if credentials_dir is None:
         return []
-    from services import bus
+    from pega.services import bus
 
-    from services.keystore import SECRETS_DIR
+    from pega.services.keystore import SECRETS_DIR
 
     from .security import Secrets, robot_user
 
@@ -68,8 +68,8 @@ def credentials_for(credentials_dir: Path | None, robot: int) -> list[str]:
 
 def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
                 credentials_dir: Path | None = None) -> int:
-    from services import bus
-    from schemas.config import from_dict
+    from pega.services import bus
+    from pega.schemas.config import from_dict
 
     from .launcher import spawn, stop_all
 
@@ -105,7 +105,7 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
             run = info["run"]
             log(f"run {run}: starting robots {ids_text} of colony {colony}")
             creds = {i: credentials_for(credentials_dir, i) for i in ids}
-            procs = [spawn("services.robot_node", ["--config", str(cfg_path), "--run", str(run), "--connect",
+            procs = [spawn("pega.services.robot_node", ["--config", str(cfg_path), "--run", str(run), "--connect",
                                                    connect, "--colony", colony, "--id", str(i),
                                                    *creds[i]],
                            workdir / f"robot-{i:03d}-{run:03d}.log") for i in ids]

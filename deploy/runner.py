@@ -10,7 +10,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from schemas.config import ColonyConfig, ConfigError
+from pega.schemas.config import ColonyConfig, ConfigError
 
 from .cli_types import LaunchOptions
 
@@ -34,7 +34,7 @@ def _remote_ids(cfg: ColonyConfig, opts: LaunchOptions) -> frozenset[int]:
 
 def _start_view(cfg: ColonyConfig, out: Path, opts: LaunchOptions) -> tuple[subprocess.Popen, str | None]:
     """--view: open `pega view` on the colony about to start; (viewer, router endpoint to listen on)."""
-    from services.bus import free_endpoint
+    from pega.services.bus import free_endpoint
 
     from .launcher import spawn
 
@@ -43,7 +43,7 @@ def _start_view(cfg: ColonyConfig, out: Path, opts: LaunchOptions) -> tuple[subp
     endpoint = opts.connect or opts.listen or free_endpoint()
     colony = cfg.run.colony if opts.jobs == 1 else f"{cfg.run.colony}.0"
     extra = ["--exit-on-end"] if cfg.run.runs == 1 else []
-    viewer = spawn("deploy.cli", ["view", "--connect", endpoint, "--colony", colony, *extra],
+    viewer = spawn("pega.deploy.cli", ["view", "--connect", endpoint, "--colony", colony, *extra],
                    out / "logs" / "view.log")
     return viewer, opts.listen or (None if opts.connect else endpoint)
 

@@ -32,9 +32,9 @@ import secrets as _secrets
 from dataclasses import dataclass
 from pathlib import Path
 
-from services import bus, keys
-from schemas.atomic import write_text_atomic
-from services.keystore import secrets_dir
+from pega.services import bus, keys
+from pega.schemas.atomic import write_text_atomic
+from pega.services.keystore import secrets_dir
 
 WORLD, MONITOR = "world", "monitor"
 DICTIONARY, ACL_FILE = "usrpwd.txt", "access_control.json"

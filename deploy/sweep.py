@@ -13,9 +13,9 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from pega_core.baselines import METHODS
-from schemas.atomic import write_json_atomic
-from schemas.config import ColonyConfig, ConfigError, load
+from pega.core.baselines import METHODS
+from pega.schemas.atomic import write_json_atomic
+from pega.schemas.config import ColonyConfig, ConfigError, load
 
 from .cli_types import SweepOptions
 from .launcher import finished_runs, launch

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import msgspec
 
-from pega_core.config import BrainConfig
-from pega_core.fields import (Annotated, Count, Literal, Meta, NonNeg, NonNegSeconds, PositiveCount, Seconds,
+from pega.core.config import BrainConfig
+from pega.core.fields import (Annotated, Count, Literal, Meta, NonNeg, NonNegSeconds, PositiveCount, Seconds,
                               check, explain)
-from pega_core.tasks import get_task
-from world.config import WorldConfig
+from pega.core.tasks import get_task
+from pega.world.config import WorldConfig
 
 
 TRANSPORTS = ("zenoh", "inproc")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import zenoh
 
-from schemas.atomic import write_text_atomic
+from pega.schemas.atomic import write_text_atomic
 
 
 def free_endpoint() -> str:

@@ -15,13 +15,13 @@ from typing import Protocol
 
 import numpy as np
 
-from pega_core.interface import Command, GenerationRecord, Phase, Sense
-from pega_core.seeds import world_rng
-from world import World
-from schemas.messages import RobotRow
-from world.faults import faults_by_robot
+from pega.core.interface import Command, GenerationRecord, Phase, Sense
+from pega.core.seeds import world_rng
+from pega.world import World
+from pega.schemas.messages import RobotRow
+from pega.world.faults import faults_by_robot
 
-from schemas.config import ColonyConfig
+from pega.schemas.config import ColonyConfig
 
 
 class Transport(Protocol):
@@ -230,7 +230,7 @@ def run_into(
     ``resume``: a checkpoint of this run directory (``records.read_checkpoint``) to continue from;
     the record files are cut back to the sizes it marks, and the summary lists the resume ticks.
     """
-    from schemas.atomic import write_json_atomic
+    from pega.schemas.atomic import write_json_atomic
     from .records import RunFiles
 
     files = RunFiles(out_dir, states=bool(cfg.run.record_every), resume=resume)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import os
 from dataclasses import replace
 
-from pega_core.brain import Brain
-from pega_core.interface import Command, GenerationRecord, Sense
-from pega_core.seeds import robot_rng
+from pega.core.brain import Brain
+from pega.core.interface import Command, GenerationRecord, Sense
+from pega.core.seeds import robot_rng
 
-from schemas.config import ColonyConfig
+from pega.schemas.config import ColonyConfig
 
 
 class InprocTransport:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import functools
 import re
 
-from schemas.config import COLONY_PATTERN
+from pega.schemas.config import COLONY_PATTERN
 
 ROOT = "pega"
 

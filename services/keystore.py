@@ -23,9 +23,9 @@ from typing import Annotated
 
 import msgspec
 
-from pega_core.state import check_header
+from pega.core.state import check_header
 
-from schemas.atomic import private_dir, write_bytes_atomic
+from pega.schemas.atomic import private_dir, write_bytes_atomic
 
 SECRETS_DIR = "secrets"
 CHECKPOINT_KEY = "checkpoint.key"

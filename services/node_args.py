@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from . import bus, keys
-from schemas.config import ColonyConfig, ConfigError, load
+from pega.schemas.config import ColonyConfig, ConfigError, load
 
 
 def node_parser(prog: str, description: str) -> argparse.ArgumentParser:

@@ -7,12 +7,12 @@ import json
 import shutil
 from pathlib import Path
 
-from pega_core.interface import GenerationRecord
+from pega.core.interface import GenerationRecord
 
-from schemas.messages import encoder
+from pega.schemas.messages import encoder
 
 from . import keystore
-from schemas.atomic import atomic_file, write_bytes_atomic, write_json_atomic
+from pega.schemas.atomic import atomic_file, write_bytes_atomic, write_json_atomic
 from .wire import record_to_dict
 
 WALL_FIELDS = ("pid",)  # of a record: differ between equal runs

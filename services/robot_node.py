@@ -25,12 +25,12 @@ from pathlib import Path
 
 import zenoh
 
-from pega_core.brain import Brain
-from pega_core.seeds import robot_rng
+from pega.core.brain import Brain
+from pega.core.seeds import robot_rng
 
 from . import bus, keys, wire
 from .node_args import load_node, node_parser
-from schemas.atomic import write_bytes_atomic
+from pega.schemas.atomic import write_bytes_atomic
 from .records import robot_checkpoint_path, robot_checkpoints
 from .zenoh_transport import DropCounter
 

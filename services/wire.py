@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import msgspec
 
-from pega_core.interface import Command, GenerationRecord, Sense
-from schemas.messages import (MAX_FRAME, MAX_FRAMES, RECORD_FIELDS, ActMsg, BadMessage, ConfigMsg, EndMsg,  # noqa: F401
+from pega.core.interface import Command, GenerationRecord, Sense
+from pega.schemas.messages import (MAX_FRAME, MAX_FRAMES, RECORD_FIELDS, ActMsg, BadMessage, ConfigMsg, EndMsg,  # noqa: F401
                               Record, RobotRow, SenseMsg, StateMsg, check_bits, decode, encoder, kind_of)
 
 _encode = encoder.encode

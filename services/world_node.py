@@ -15,7 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
-from pega_core.tasks import get_task
+from pega.core.tasks import get_task
 
 from . import bus, keys, wire
 from .colony import run_into

@@ -19,7 +19,7 @@ from collections import Counter, deque
 
 import zenoh
 
-from pega_core.interface import Command, GenerationRecord, Sense
+from pega.core.interface import Command, GenerationRecord, Sense
 
 from . import keys, wire
 from .bus import BLOCK

@@ -14,9 +14,9 @@ from typing import NamedTuple
 
 import pytest
 
-from pega_core.tasks import get_task
-from services import keys, wire
-from schemas.config import ColonyConfig, from_dict, to_toml
+from pega.core.tasks import get_task
+from pega.services import keys, wire
+from pega.schemas.config import ColonyConfig, from_dict, to_toml
 
 FAST = {"brain": {"eval_s": 8.0, "seek_s": 20.0}}
 
@@ -135,7 +135,7 @@ def zenoh_colony(cfg: ColonyConfig, out: Path, reaper: list[int], listen: str | 
 
     Yields (colony, tap, start): call ``start()`` to launch run 0; the processes are closed at exit.
     """
-    from deploy.launcher import ZenohColony
+    from pega.deploy.launcher import ZenohColony
 
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.toml").write_text(to_toml(cfg))
@@ -177,8 +177,8 @@ class StateTap:
 def received(monkeypatch):
     """Every string a brain accepted from a partner, as (robot, generation, partner, bits, fitness),
     captured when the generation ends; robots that learned alone are left out."""
-    from pega_core.brain import Brain
-    from pega_core.genome import bits_to_str
+    from pega.core.brain import Brain
+    from pega.core.genome import bits_to_str
 
     got: list[tuple[int, int, int, str, float]] = []
     finish = Brain._finish

@@ -18,12 +18,12 @@ import argparse
 import sys
 import threading
 
-from pega_core.brain import Brain
-from pega_core.seeds import robot_rng
-from pega_core.tasks import get_task
-from services import bus, keys, wire
-from schemas.config import load
-from services.robot_node import RobotNode
+from pega.core.brain import Brain
+from pega.core.seeds import robot_rng
+from pega.core.tasks import get_task
+from pega.services import bus, keys, wire
+from pega.schemas.config import load
+from pega.services.robot_node import RobotNode
 
 WAIT_S = 120.0  # a bound on each wait, so a broken run ends this process instead of hanging it
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pega_core import Brain, BrainConfig, Phase, Sense
-from pega_core.genome import bits_to_str
-from world.config import WorldConfig
-from world.ir_link import Channel
+from pega.core import Brain, BrainConfig, Phase, Sense
+from pega.core.genome import bits_to_str
+from pega.world.config import WorldConfig
+from pega.world.ir_link import Channel
 
 CFG = BrainConfig(generations=3, eval_s=2.0, seek_s=10.0)
 

@@ -18,15 +18,15 @@ import sys
 import numpy as np
 import pytest
 
-from deploy.launcher import REPO, launch
-from pega_core.interface import Action, Command
-from pega_core.tasks import get_task
-from services import bus
-from services.colony import run_into
-from services.inproc import InprocTransport
-from services.records import read_checkpoint, read_states, robot_checkpoints, run_dir
-from world import World
-from world.config import WorldConfig
+from pega.deploy.launcher import REPO, launch
+from pega.core.interface import Action, Command
+from pega.core.tasks import get_task
+from pega.services import bus
+from pega.services.colony import run_into
+from pega.services.inproc import InprocTransport
+from pega.services.records import read_checkpoint, read_states, robot_checkpoints, run_dir
+from pega.world import World
+from pega.world.config import WorldConfig
 
 from .conftest import StatusTap, fast_config, records, zenoh_colony
 
@@ -129,7 +129,7 @@ def test_a_killed_launcher_is_continued_with_pega_run_resume(tmp_path, reaper):
     want = _reference(tmp_path, cfg)
     out, cfg_file, ep = tmp_path / "zenoh", tmp_path / "fast.toml", bus.free_endpoint()
     cfg_file.write_text("[brain]\neval_s = 8.0\nseek_s = 20.0\n[run]\nstate_hz = 20.0\n")
-    cli = [sys.executable, "-m", "deploy.cli", "run"]
+    cli = [sys.executable, "-m", "pega.deploy.cli", "run"]
     launcher = subprocess.Popen(
         [*cli, "--config", str(cfg_file), "--robots", "3", "--generations", "4", "--seed", "12",
          "--checkpoint", str(K), "--colony", "cklaunch", "--listen", ep, "--out", str(out), "--quiet"],
@@ -164,7 +164,7 @@ def _alive(pid: int) -> bool:
 
 
 def test_resume_refuses_options_that_change_the_configuration(tmp_path):
-    from deploy.cli import main
+    from pega.deploy.cli import main
 
     launch(fast_config(robots=2, generations=1, seed=3, transport="inproc"), tmp_path)
     assert main(["run", "--resume", str(tmp_path), "--robots", "4"]) == 2

@@ -8,11 +8,11 @@ import sys
 
 import pytest
 
-from schemas.rundir import read_records
+from pega.schemas.rundir import read_records
 
 
 def pega(*args, cwd=None, timeout=120):
-    return subprocess.run([sys.executable, "-m", "deploy.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "pega.deploy.cli", *args], capture_output=True, text=True,
                           cwd=cwd, timeout=timeout)
 
 
@@ -75,7 +75,7 @@ def test_help_mentions_every_run_option():
 
 
 def test_run_can_join_an_existing_router(tmp_path):
-    from services import bus
+    from pega.services import bus
 
     ep = bus.free_endpoint()
     cfg = tmp_path / "fast.toml"

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 
-from deploy.launcher import launch
-from pega_core.tasks import get_task
-from schemas.rundir import read_records
+from pega.deploy.launcher import launch
+from pega.core.tasks import get_task
+from pega.schemas.rundir import read_records
 
 from .conftest import fast_config, records
 

@@ -9,9 +9,9 @@ import signal
 
 import msgpack
 
-from deploy.launcher import launch
-from services import keys
-from schemas.rundir import read_records
+from pega.deploy.launcher import launch
+from pega.services import keys
+from pega.schemas.rundir import read_records
 
 from .conftest import fast_config, records, zenoh_colony
 
@@ -104,7 +104,7 @@ def test_bad_messages_are_dropped_counted_and_change_nothing(tmp_path, reaper):
 
 
 def test_recorded_states_are_the_same_on_both_transports(tmp_path):
-    from services.records import read_states
+    from pega.services.records import read_states
 
     cfg = fast_config(robots=2, generations=2, seed=4, colony="rec", record_every=25)
     launch(cfg.with_run(transport="inproc"), tmp_path / "i")

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from deploy.cli import build_parser
-from services import bus
-from schemas.rundir import read_records
+from pega.deploy.cli import build_parser
+from pega.services import bus
+from pega.schemas.rundir import read_records
 
 FAST = "[brain]\neval_s = 5.0\nseek_s = 10.0\n[run]\nstate_hz = 20.0\n"
 COVERS: dict[str, tuple[str, ...]] = {}
@@ -35,13 +35,13 @@ def covers(*commands: str):
 
 def pega(*args, timeout=240, env=None) -> subprocess.CompletedProcess:
     """Run `python -m deploy.cli ARGS` (the `pega` console script's own ``main``)."""
-    return subprocess.run([sys.executable, "-m", "deploy.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "pega.deploy.cli", *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, env=env)
 
 
 def popen(*args, reaper, env=None) -> subprocess.Popen:
     """Start `pega ARGS` in the background; its PID goes to ``reaper`` for cleanup."""
-    p = subprocess.Popen([sys.executable, "-m", "deploy.cli", *map(str, args)], stdout=subprocess.PIPE,
+    p = subprocess.Popen([sys.executable, "-m", "pega.deploy.cli", *map(str, args)], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, env=env)
     reaper.append(p.pid)
     return p
@@ -159,9 +159,9 @@ def test_summary_and_progress_tables_fit_the_terminal(width):
 
     from rich.console import Console
 
-    from deploy.progress import ColonyView
-    from deploy.report_table import print_summary
-    from pega_core.interface import GenerationRecord
+    from pega.deploy.progress import ColonyView
+    from pega.deploy.report_table import print_summary
+    from pega.core.interface import GenerationRecord
 
     run = {"run": 0, "end": "all_dead", "ticks": 123456, "t_sim": 12345.6, "wall_s": 1234.5, "ticks_per_s": 12345.0,
            "first5_mean": 45.12, "last5_mean": 67.89, "final_best_mean": 88.8, "world": {"deaths": 3},

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from analysis.report import write_report
-from deploy.experiments import ALL, experiment_config
-from deploy.launcher import launch
-from pega_core.interface import Action, Quadrant, Sense
-from pega_core.tasks import FIXED_MANAGER, MANAGED, Context, Meter, get_task
-from world.arena import draw_layout
-from world.config import WorldConfig
+from pega.analysis.report import write_report
+from pega.deploy.experiments import ALL, experiment_config
+from pega.deploy.launcher import launch
+from pega.core.interface import Action, Quadrant, Sense
+from pega.core.tasks import FIXED_MANAGER, MANAGED, Context, Meter, get_task
+from pega.world.arena import draw_layout
+from pega.world.config import WorldConfig
 
 SIZES = {"phototaxis": (4, 8), "avoidance": (4, 8), "seeking": (7, 14), "selection": (4, 4),
          "triple-manage": (8, 16), "triple-learn": (15, 30), "learn-all": (23, 46),

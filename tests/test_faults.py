@@ -6,9 +6,9 @@ import json
 import os
 import signal
 
-from schemas.rundir import read_records
+from pega.schemas.rundir import read_records
 
-from schemas.config import from_dict
+from pega.schemas.config import from_dict
 
 from .conftest import StateTap, fast_config, records, zenoh_colony
 
@@ -89,17 +89,17 @@ class _FakeBus:
 
 
 def _sense_sample(tick: int):
-    from pega_core.interface import Sense
-    from services import wire
+    from pega.core.interface import Sense
+    from pega.services import wire
 
     raw = wire.encode_sense(Sense(tick, False, False, 0, False, False, False))
     return type("Sample", (), {"payload": type("P", (), {"to_bytes": lambda _self: raw})()})()
 
 
 def _brain_after_one_generation():
-    from pega_core.brain import Brain
-    from pega_core.interface import Sense
-    from pega_core.seeds import robot_rng
+    from pega.core.brain import Brain
+    from pega.core.interface import Sense
+    from pega.core.seeds import robot_rng
 
     cfg = fast_config(robots=1, generations=5).brain
     brain = Brain(0, cfg, robot_rng(1, 0, 0))
@@ -111,8 +111,8 @@ def _brain_after_one_generation():
 
 
 def test_a_restarted_robot_sends_its_last_record_again_with_its_first_act():
-    from services import keys, wire
-    from services.robot_node import RobotNode
+    from pega.services import keys, wire
+    from pega.services.robot_node import RobotNode
 
     for resend in (True, False):
         brain, t = _brain_after_one_generation()
@@ -127,8 +127,8 @@ def test_a_restarted_robot_sends_its_last_record_again_with_its_first_act():
 
 
 def test_the_world_drops_a_record_it_already_has_and_counts_it(tmp_path):
-    from services.colony import run_into
-    from services.inproc import InprocTransport
+    from pega.services.colony import run_into
+    from pega.services.inproc import InprocTransport
 
     cfg = fast_config(robots=2, generations=3, seed=9, transport="inproc")
 
@@ -152,8 +152,8 @@ def test_the_world_drops_a_record_it_already_has_and_counts_it(tmp_path):
 
 
 def test_the_end_waits_for_a_dead_robot_that_comes_back(tmp_path):
-    from services.colony import run_into
-    from services.inproc import InprocTransport
+    from pega.services.colony import run_into
+    from pega.services.inproc import InprocTransport
 
     cfg = fast_config(robots=2, generations=3, seed=4, transport="inproc")
 

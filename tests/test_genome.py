@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pega_core.genome import Field, Layout, bits_to_str, str_to_bits
-from pega_core.tasks import TASKS
+from pega.core.genome import Field, Layout, bits_to_str, str_to_bits
+from pega.core.tasks import TASKS
 
 MOTOR = ("forward", "left", "right")
 

@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from pega_core import protocol
-from pega_core.interface import Action, Command
-from world import World, WorldConfig
-from world.ir_link import Channel, corrupt, garble
+from pega.core import protocol
+from pega.core.interface import Action, Command
+from pega.world import World, WorldConfig
+from pega.world.ir_link import Channel, corrupt, garble
 
 from .world_helpers import make_world, place
 

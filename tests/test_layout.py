@@ -12,26 +12,36 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("pega_core", "world", "schemas", "services", "deploy", "analysis")
-#: What each package may import of the project (deploy -> services -> schemas -> world -> pega_core).
+#: Folder of the layout -> the package it installs as (pyproject.toml's package-dir).
+FOLDERS = {"pega_core": "pega.core", "world": "pega.world", "schemas": "pega.schemas",
+           "services": "pega.services", "deploy": "pega.deploy", "analysis": "pega.analysis", "pega": "pega"}
+PACKAGES = tuple(FOLDERS.values())
+#: What each package may import of the project (deploy -> services -> schemas -> world -> core).
 ALLOWED = {
-    "pega_core": {"pega_core"},
-    "world": {"world", "pega_core"},
-    "schemas": {"schemas", "world", "pega_core"},
-    "analysis": {"analysis", "schemas", "world", "pega_core"},
-    "services": {"services", "schemas", "world", "pega_core"},
-    "deploy": {"deploy", "services", "schemas", "world", "pega_core", "analysis"},
+    "pega.core": {"pega.core"},
+    "pega.world": {"pega.world", "pega.core"},
+    "pega.schemas": {"pega.schemas", "pega.world", "pega.core"},
+    "pega.analysis": {"pega.analysis", "pega.schemas", "pega.world", "pega.core"},
+    "pega.services": {"pega.services", "pega.schemas", "pega.world", "pega.core"},
+    "pega.deploy": {"pega.deploy", "pega.services", "pega.schemas", "pega.world", "pega.core", "pega.analysis"},
+    "pega": set(PACKAGES),
 }
 MAX_LINES = 430
 
 
 def modules() -> dict[str, Path]:
     out = {}
-    for pkg in PACKAGES:
-        for path in (ROOT / pkg).rglob("*.py"):
-            parts = path.relative_to(ROOT).with_suffix("").parts
-            out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    for folder, pkg in FOLDERS.items():
+        for path in (ROOT / folder).rglob("*.py"):
+            parts = path.relative_to(ROOT / folder).with_suffix("").parts
+            parts = parts[:-1] if parts[-1] == "__init__" else parts
+            out[".".join((pkg, *parts))] = path
     return out
+
+
+def package_of(module: str) -> str:
+    """The project package a module belongs to (the longest of PACKAGES that prefixes it)."""
+    return max((p for p in PACKAGES if module == p or module.startswith(p + ".")), key=len)
 
 
 def imports(name: str, path: Path, known: set[str]) -> set[str]:
@@ -89,14 +99,14 @@ def test_no_import_circle():
 
 @pytest.mark.parametrize("pkg", PACKAGES)
 def test_imports_run_one_way(pkg):
-    wrong = sorted(f"{m} imports {t}" for m, ts in graph().items() if m.split(".")[0] == pkg
-                   for t in ts if t.split(".")[0] not in ALLOWED[pkg])
+    wrong = sorted(f"{m} imports {t}" for m, ts in graph().items() if package_of(m) == pkg
+                   for t in ts if package_of(t) not in ALLOWED[pkg])
     assert not wrong, wrong
 
 
 def test_pure_packages_know_nothing_of_the_bus():
     for m, path in modules().items():
-        if m.split(".")[0] in ("pega_core", "world", "schemas", "analysis"):
+        if package_of(m) in ("pega.core", "pega.world", "pega.schemas", "pega.analysis"):
             tree = ast.parse(path.read_text())
             names = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
             names |= {(n.module or "").split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from analysis.report import summarise
-from analysis.rundata import load_run
-from analysis.tables import association_counts
-from deploy.launcher import launch
-from schemas.config import ColonyConfig
+from pega.analysis.report import summarise
+from pega.analysis.rundata import load_run
+from pega.analysis.tables import association_counts
+from pega.deploy.launcher import launch
+from pega.schemas.config import ColonyConfig
 
 
 def test_phototaxis_is_learned_over_ten_runs(tmp_path):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import queue
 import time
 
-from services import bus, keys, wire
-from services.listener import ColonyListener
+from pega.services import bus, keys, wire
+from pega.services.listener import ColonyListener
 
 RECORD = {"run": 0, "robot": 3, "pid": 1, "generation": 2, "t_sim": 30.0, "fitness": 40.0, "best_fitness": 50.0,
           "bits": "0101", "best_bits": "0111", "partner": None, "event": "none", "seek_s": None,

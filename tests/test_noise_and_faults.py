@@ -6,11 +6,11 @@ import json
 
 import numpy as np
 
-from deploy.launcher import launch
-from schemas.config import from_dict
-from schemas.rundir import read_records
-from world import World, WorldConfig
-from world.faults import parse_fault
+from pega.deploy.launcher import launch
+from pega.schemas.config import from_dict
+from pega.schemas.rundir import read_records
+from pega.world import World, WorldConfig
+from pega.world.faults import parse_fault
 
 
 def test_no_corrupted_string_is_accepted_at_bit_error_rate_1e_3(tmp_path, received):

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from pega_core.operator import EVENTS, mutation_probability, pega_step
+from pega.core.operator import EVENTS, mutation_probability, pega_step
 
 R = 0.3
 BEST_BIT_P = 0.3

@@ -8,8 +8,8 @@ import struct
 import numpy as np
 import pytest
 
-from pega_core import protocol
-from pega_core.protocol import ACK, BROADCAST, DATA, HELLO, ack, crc16, data, hello, parse
+from pega.core import protocol
+from pega.core.protocol import ACK, BROADCAST, DATA, HELLO, ack, crc16, data, hello, parse
 
 
 def flip(raw: bytes, bit: int) -> bytes:

@@ -20,17 +20,17 @@ import msgpack
 import msgspec
 import pytest
 
-from deploy.launcher import REPO, robot_state_path
-from pega_core import state
-from pega_core.brain import Brain
-from pega_core.interface import Sense
-from pega_core.seeds import robot_rng
-from services import keystore
-from schemas.atomic import write_bytes_atomic, write_text_atomic
-from services.colony import run_into
-from schemas.config import to_toml
-from services.inproc import InprocTransport
-from services.records import (CHECKPOINT, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, colony_dir, read_checkpoint,
+from pega.deploy.launcher import REPO, robot_state_path
+from pega.core import state
+from pega.core.brain import Brain
+from pega.core.interface import Sense
+from pega.core.seeds import robot_rng
+from pega.services import keystore
+from pega.schemas.atomic import write_bytes_atomic, write_text_atomic
+from pega.services.colony import run_into
+from pega.schemas.config import to_toml
+from pega.services.inproc import InprocTransport
+from pega.services.records import (CHECKPOINT, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, colony_dir, read_checkpoint,
                               robot_checkpoint_path, run_dir)
 
 from .conftest import fast_config, records
@@ -61,7 +61,7 @@ def test_the_planted_pickle_does_run_code_when_unpickled(tmp_path):
 
 
 def _pega(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "deploy.cli", *args], cwd=REPO, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "pega.deploy.cli", *args], cwd=REPO, capture_output=True,
                           text=True, timeout=240)
 
 
@@ -179,7 +179,7 @@ def test_a_pickle_planted_as_a_robot_checkpoint_state_is_refused_by_pega_run_res
 def _robot_cli(tmp_path: Path, state_file: Path) -> subprocess.CompletedProcess:
     cfg_file = tmp_path / "config.toml"
     cfg_file.write_text(to_toml(fast_config(robots=2, generations=3)))
-    return subprocess.run([sys.executable, "-m", "services.robot_node", "--config", str(cfg_file), "--id", "0",
+    return subprocess.run([sys.executable, "-m", "pega.services.robot_node", "--config", str(cfg_file), "--id", "0",
                            "--state", str(state_file), "--resume", "--connect", "tcp/127.0.0.1:9"],
                           cwd=REPO, capture_output=True, text=True, timeout=120)
 

@@ -23,11 +23,11 @@ from contextlib import contextmanager
 import pytest
 import zenoh
 
-from deploy import security
-from deploy.launcher import ZenohColony, launch
-from pega_core.interface import Action, Command, GenerationRecord, Sense
-from services import bus, keys, wire
-from schemas.config import to_toml
+from pega.deploy import security
+from pega.deploy.launcher import ZenohColony, launch
+from pega.core.interface import Action, Command, GenerationRecord, Sense
+from pega.services import bus, keys, wire
+from pega.schemas.config import to_toml
 
 from .conftest import fast_config, records, zenoh_colony
 
@@ -157,7 +157,7 @@ def test_a_credentials_file_readable_by_others_is_refused(tmp_path):
         bus.read_credentials(path)
     cfg = tmp_path / "c.toml"
     cfg.write_text(to_toml(fast_config(robots=1)))
-    res = subprocess.run([sys.executable, "-m", "services.robot_node", "--config", str(cfg), "--connect",
+    res = subprocess.run([sys.executable, "-m", "pega.services.robot_node", "--config", str(cfg), "--connect",
                           "tcp/127.0.0.1:9", "--id", "0", "--credentials", str(path)],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and "chmod 600" in res.stderr, res.stderr
@@ -359,7 +359,7 @@ def test_pega_run_secure_with_a_remote_robot_and_a_monitor(tmp_path, reaper):
     cfg = fast_config(robots=3, generations=12, seed=11, colony="lab")
     launch(cfg.with_run(transport="inproc"), tmp_path / "clean")
     ep, out = bus.free_endpoint(), tmp_path / "run"
-    cli = [sys.executable, "-m", "deploy.cli"]
+    cli = [sys.executable, "-m", "pega.deploy.cli"]
     # the multi-host recipe: make the credentials first, give robot 2's file (alone) to "another host"
     made = subprocess.run([*cli, "secrets", "--out", str(out), "--robots", "3"], capture_output=True, text=True,
                           timeout=60)
@@ -397,7 +397,7 @@ def test_pega_run_secure_with_a_remote_robot_and_a_monitor(tmp_path, reaper):
 
 
 def test_secure_needs_the_zenoh_transport_and_its_own_router(tmp_path):
-    from deploy.cli import main
+    from pega.deploy.cli import main
 
     assert main(["run", "--secure", "--transport", "inproc", "--out", str(tmp_path / "a"), "--quiet"]) == 2
     assert main(["run", "--secure", "--connect", "tcp/127.0.0.1:9", "--out", str(tmp_path / "b"), "--quiet"]) == 2

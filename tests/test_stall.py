@@ -15,13 +15,13 @@ import subprocess
 import pytest
 import zenoh
 
-from deploy.launcher import spawn
-from pega_core.interface import Command, GenerationRecord, Sense
-from pega_core.tasks import get_task
-from services import keys, wire
-from schemas.config import ConfigError
-from schemas.rundir import read_records
-from services.zenoh_transport import ZenohTransport
+from pega.deploy.launcher import spawn
+from pega.core.interface import Command, GenerationRecord, Sense
+from pega.core.tasks import get_task
+from pega.services import keys, wire
+from pega.schemas.config import ConfigError
+from pega.schemas.rundir import read_records
+from pega.services.zenoh_transport import ZenohTransport
 
 from .conftest import fast_config, zenoh_colony
 from .test_partition import _follows

@@ -8,14 +8,14 @@ import sys
 
 import numpy as np
 
-from deploy.launcher import launch
-from pega_core.baselines import pgta_accept_probability, pgta_send_probability, pgta_step
-from schemas.config import from_dict
-from schemas.rundir import read_records
+from pega.deploy.launcher import launch
+from pega.core.baselines import pgta_accept_probability, pgta_send_probability, pgta_step
+from pega.schemas.config import from_dict
+from pega.schemas.rundir import read_records
 
 
 def pega(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "deploy.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "pega.deploy.cli", *args], capture_output=True, text=True,
                           timeout=timeout)
 
 

@@ -7,9 +7,9 @@ import math
 import msgpack
 import pytest
 
-from pega_core.interface import Command, GenerationRecord, Sense
-from services import keys, wire
-from schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
+from pega.core.interface import Command, GenerationRecord, Sense
+from pega.services import keys, wire
+from pega.schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
 
 REC = GenerationRecord(robot=1, generation=4, t_sim=120.5, fitness=42.25, best_fitness=60.0,
                        bits="01100011", best_bits="01100111", partner=0, event="crossover",
@@ -111,7 +111,7 @@ def test_out_of_range_config_values_are_refused_naming_key_and_range(toml, key):
     """The values a new user once ran with (exit 0) are refused, with the key and what it allows."""
     import tomllib
 
-    from schemas.config import ConfigError, from_dict
+    from pega.schemas.config import ConfigError, from_dict
 
     with pytest.raises(ConfigError) as err:
         from_dict(tomllib.loads(toml))
@@ -128,9 +128,9 @@ def test_reports_import_without_any_bus_library(tmp_path):
     code = ("import sys\n"
             "class Block:\n"
             "    def find_spec(self, name, path=None, target=None):\n"
-            "        if name.split('.')[0] in ('zenoh', 'services', 'deploy', 'msgpack'):\n"
+            "        if name.split('.')[0] in ('zenoh', 'msgpack') or name.startswith(('pega.services', 'pega.deploy')):\n"
             "            raise ImportError('blocked: ' + name)\n"
             "sys.meta_path.insert(0, Block())\n"
-            "import analysis.report, analysis.sweep, analysis.rundata\n")
+            "import pega.analysis.report, pega.analysis.sweep, pega.analysis.rundata\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

@@ -13,9 +13,9 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from pega_core.interface import Action, Command, Quadrant
-from world import World, WorldConfig
-from world.arena import draw_layout
+from pega.core.interface import Action, Command, Quadrant
+from pega.world import World, WorldConfig
+from pega.world.arena import draw_layout
 
 from .world_helpers import make_world, place
 

@@ -19,12 +19,12 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-import world.sensors_vector as vec
-import world.sim as sim
-from pega_core.interface import Action, Command
-from world import World, WorldConfig
-from world.arena import config_for_density
-from world.ir_link import Channel
+import pega.world.sensors_vector as vec
+import pega.world.sim as sim
+from pega.core.interface import Action, Command
+from pega.world import World, WorldConfig
+from pega.world.arena import config_for_density
+from pega.world.ir_link import Channel
 
 from . import test_ir_link as _ir_link_tests
 from . import test_world as _world_tests

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from world import World, WorldConfig
+from pega.world import World, WorldConfig
 
 
 def far_corner_light(light) -> bool:

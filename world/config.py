@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pega_core.fields import (Annotated, Count, Meta, Degrees, Fraction, HalfDegrees, Literal, Metres, Positive, PositiveCount,
+from pega.core.fields import (Annotated, Count, Meta, Degrees, Fraction, HalfDegrees, Literal, Metres, Positive, PositiveCount,
                               Seconds, check)
 
 ARENAS = ("random", "open", "cluttered")

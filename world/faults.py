@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pega_core.interface import Sense
+from pega.core.interface import Sense
 
 BOOL_SENSORS = ("ir_left", "ir_right", "bumper", "beacon_left", "beacon_right")
 SENSORS = (*BOOL_SENSORS, "light")

@@ -17,7 +17,7 @@ import math
 
 import pymunk
 
-from pega_core.interface import Command, Quadrant
+from pega.core.interface import Command, Quadrant
 
 from .config import WorldConfig
 from .geometry import SEEN_BY_IR, wrap

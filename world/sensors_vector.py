@@ -40,7 +40,7 @@ import numpy as np
 import pymunk.batch as pmb
 from scipy.spatial import cKDTree
 
-from pega_core.interface import Action, Quadrant
+from pega.core.interface import Action, Quadrant
 
 from .arena import Box
 from .geometry import WALL_R, Neighbours, expand, neighbours, segment_hits_rect, wall_rects, wrap_np

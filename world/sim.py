@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
-from pega_core.interface import Action, Command, Phase, Sense
+from pega.core.interface import Action, Command, Phase, Sense
 
 from .arena import Layout, draw_layout
 from .config import WorldConfig

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import pygame
 
-from services import wire
+from pega.services import wire
 
 DEFAULT_ARENA = {"w": 3.0, "h": 3.0, "robot_r": 0.08, "lamp_r": 0.15, "ir_angle_deg": 30.0,
                  "ir_reach": 0.2, "boxes": []}

@@ -9,7 +9,7 @@ import math
 import threading
 import time
 
-from services import wire
+from pega.services import wire
 
 
 def record_dict(rec) -> dict:

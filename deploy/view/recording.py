@@ -6,7 +6,7 @@ from __future__ import annotations
 import bisect
 from pathlib import Path
 
-from services import wire
+from pega.services import wire
 
 from .model import ColonyStats
 
@@ -34,8 +34,8 @@ class Recording:
 
     @classmethod
     def load(cls, directory: Path, run: int = 0) -> "Recording":
-        from schemas.rundir import read_records
-        from services.records import read_states, run_dir
+        from pega.schemas.rundir import read_records
+        from pega.services.records import read_states, run_dir
 
         directory = Path(directory)
         if not directory.is_dir():

@@ -9,7 +9,7 @@ import math
 
 import pygame
 
-from services import wire
+from pega.services import wire
 
 from .geometry import Transform, ViewOptions, arena_of, transform, viewport
 from .model import ColonyStats, LiveModel

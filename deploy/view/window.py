@@ -76,8 +76,8 @@ def draw_hint(surface: pygame.Surface, text: str, options: ViewOptions, renderer
 def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.Event, holder: dict) -> None:
     """Open a client session (retrying while no router answers) and listen; never publishes.
     The payloads go to ``model`` undecoded: it decodes only the newest state, on the window's thread."""
-    from services import bus
-    from services.listener import ColonyListener
+    from pega.services import bus
+    from pega.services.listener import ColonyListener
 
     while not stop.is_set():
         try:

@@ -1,0 +1,8 @@
+"""pega: the Physically Embedded Genetic Algorithm, a robot colony learning over Zenoh.
+
+Every part of the project installs under this one name, from the folders of the layout:
+``pega.core`` (pega_core/: the firmware), ``pega.world`` (world/: the simulation),
+``pega.schemas`` (schemas/: every message and file schema), ``pega.services`` (services/: the
+processes' adapters), ``pega.deploy`` (deploy/: the CLI and launcher) and ``pega.analysis``
+(analysis/: reports). No other distribution's ``world`` or ``services`` can clash with them.
+"""
