@@ -199,3 +199,20 @@ def test_unknown_kind_and_oversized_control_frames_are_rejected():
 
 def test_frame_types_are_distinct():
     assert len({protocol.HELLO, protocol.DATA, protocol.ACK}) == 3
+
+
+def test_crc16_equals_the_bitwise_definition_on_random_frames():
+    """binascii.crc_hqx(data, 0xFFFF) is CRC-16/CCITT-FALSE: checked against the bit-by-bit loop."""
+    def bitwise(data: bytes) -> int:
+        crc = 0xFFFF
+        for byte in data:
+            crc ^= byte << 8
+            for _ in range(8):
+                crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+        return crc
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 7, 64, 255):
+        for _ in range(20):
+            data = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+            assert crc16(data) == bitwise(data)
