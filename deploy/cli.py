@@ -260,10 +260,6 @@ def cmd_monitor(args) -> int:
     return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials)
 
 
-#: Subcommands the launcher runs as processes: their own parsers, so `pega robot --help` works.
-PROCESS_COMMANDS = ("robot", "world")
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `pega`: parse, run the subcommand's ``func``, map ConfigError to exit 2."""
     argv = sys.argv[1:] if argv is None else argv
