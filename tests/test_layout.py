@@ -116,3 +116,14 @@ def test_pure_packages_know_nothing_of_the_bus():
 def test_modules_are_small():
     big = {m: n for m, p in modules().items() if (n := len(p.read_text().splitlines())) > MAX_LINES}
     assert not big, f"modules over {MAX_LINES} lines: {big}"
+
+
+def test_a_robot_process_loads_no_physics():
+    """The robot firmware's process needs the schemas, not the simulation: no pymunk, no scipy."""
+    import subprocess
+    import sys
+
+    code = "import sys, pega.services.robot_node; print(sorted({'pymunk', 'scipy', 'pygame'} & set(sys.modules)))"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"
