@@ -1,1 +1,7 @@
-"""schemas: every message and run-directory schema, typed and validated by msgspec; no I/O, no bus."""
+"""schemas: every message and file format of pega, typed and validated by msgspec, with no bus.
+
+``messages`` (every bus message), ``config`` (the colony configuration, TOML in and out),
+``rundir`` (reading a run directory's record files through those schemas) and ``atomic`` (the one
+way a file is written so that a crash cannot tear it). Reports and scripts use this package
+without any bus library installed.
+"""
