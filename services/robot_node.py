@@ -36,8 +36,9 @@ from .zenoh_transport import DropCounter
 
 log = logging.getLogger("pega.robot")
 #: How long a robot asked to stop waits for the world to acknowledge its last act (by a newer
-#: sense or the end of the run); the launcher's SIGTERM grace is 5 s.
-LEAVE_GRACE_S = 2.0
+#: sense or the end of the run): long enough for a world on a loaded machine, shorter than the
+#: launcher's 5 s SIGTERM grace so that the robot still leaves by itself.
+LEAVE_GRACE_S = 4.0
 
 
 class RobotNode:

@@ -64,6 +64,7 @@ class ZenohTransport:
         self.act_timeouts = 0
         self.tick = -1
         self.waiting: set[int] = set()
+        self.targets: set[int] = set()  # robots sent this tick's sense, while the tick is open
         self.replies: dict[int, tuple[Command, GenerationRecord | None]] = {}
         self.drops = DropCounter(log)
         self.deadlines_missed = 0
@@ -132,9 +133,11 @@ class ZenohTransport:
                         self._late.setdefault(rid, deque()).append(rec)
                     self.cond.notify_all()
                     return
-                if tick != self.tick or rid not in self.waiting:
+                if tick != self.tick or rid not in self.targets or rid in self.replies:
                     self.drops.drop("wrong_tick", f"robot {rid} tick {tick} (now {self.tick})")
                     return
+                # An act of this tick counts even if its robot's token went first (a robot that
+                # leaves undeclares its token, and Zenoh sends declarations ahead of data).
                 self.waiting.discard(rid)
                 self.replies[rid] = (cmd, rec)
                 if not self.waiting:
@@ -166,6 +169,7 @@ class ZenohTransport:
             self.replies = {}
             self.waiting = {rid for rid in senses if rid in self.alive}
             targets = set(self.waiting)
+            self.targets = set(targets)
         for rid in sorted(targets):
             self.pubs[rid].put(wire.encode_sense(senses[rid], checkpoint))
         deadline = time.monotonic() + self.act_timeout_s
@@ -184,6 +188,7 @@ class ZenohTransport:
                     self.waiting = set()
                     break
                 self.cond.wait(left)
+            self.targets = set()  # the tick is closed: later acts of it are dropped
             replies = dict(self.replies)  # a reply that arrived before its robot died still counts
             for rid in [r for r in self._late if r in replies]:
                 # records of late acts go first, one per reply, as a robot's own outbox would send them
