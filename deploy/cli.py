@@ -75,6 +75,14 @@ def build_parser() -> Parser:
                                                                "(default 80%% of the best final mean)")
     rep.set_defaults(func=cmd_report)
 
+    ex = sub.add_parser("export", help="every record of a run, reproduce or sweep directory as one Parquet file",
+                        description="Write one row per robot per generation (every record field, the cell's "
+                                    "parameters and every config.toml value) to a Parquet file, for pandas, "
+                                    "polars or DuckDB.")
+    ex.add_argument("dir", type=Path, help="a run directory (pega run / experiment), a reproduce or a sweep directory")
+    ex.add_argument("--out", type=Path, help="the Parquet file (default DIR/records.parquet)")
+    ex.set_defaults(func=cmd_export)
+
     rp = sub.add_parser("reproduce", help="run all six paper experiments + learn-all and write the full report")
     rp.add_argument("--out", type=Path, required=True)
     rp.add_argument("--jobs", type=positive_int, default=2, help="runs at once (default 2: both cores)")
@@ -130,6 +138,10 @@ def build_parser() -> Parser:
     m.add_argument("--seconds", type=positive_float, help="stop after this many seconds (default: until Ctrl-C)")
     m.add_argument("--credentials", type=Path, metavar="FILE",
                    help="a secure colony: the monitor's credentials (DIR/secrets/monitor.json)")
+    m.add_argument("--jsonl", action="store_true",
+                   help="print each record as one JSON line on stdout as it arrives (for jq and pipes)")
+    m.add_argument("--states", action="store_true", help="--jsonl: print each world state as a JSON line too")
+    m.add_argument("--exit-on-end", action="store_true", help="stop when the colony's run ends (world/end)")
     m.set_defaults(func=cmd_monitor)
 
     from . import view_cli
@@ -218,7 +230,19 @@ def cmd_report(args) -> int:
         raise ConfigError(str(exc)) from None
     print((Path(args.dir) / "report" / "summary.md").read_text())
     print(f"figures and tables in {Path(args.dir) / 'report'}")
+    print(f"every record as one table (Parquet, for pandas, polars or DuckDB): pega export {args.dir}")
     return 0 if s else 1
+
+
+def cmd_export(args) -> int:
+    from pega.analysis.export import write_export
+
+    try:
+        path, rows = write_export(args.dir, args.out)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    print(f"{rows} records written to {path}")
+    return 0
 
 
 def cmd_reproduce(args) -> int:
@@ -255,9 +279,15 @@ def cmd_secrets(args) -> int:
 
 
 def cmd_monitor(args) -> int:
-    from .monitor import monitor
+    from .monitor import monitor, monitor_jsonl
 
-    return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials)
+    if args.states and not args.jsonl:
+        raise ConfigError("--states needs --jsonl")
+    if args.jsonl:
+        return monitor_jsonl(args.connect, args.colony, args.seconds, states=args.states,
+                             exit_on_end=args.exit_on_end, credentials=args.credentials)
+    return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials,
+                   exit_on_end=args.exit_on_end)
 
 
 #: Subcommands the launcher runs as processes: their own parsers, so `pega robot --help` works.
