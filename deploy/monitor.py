@@ -1,15 +1,58 @@
-"""`pega monitor`: attach to a running colony and show a live per-robot table. Subscribes only."""
+"""`pega monitor`: attach to a running colony and show a live per-robot table, or (``--jsonl``)
+print each record (and state) as one JSON line for pipes. Subscribes only."""
 
 from __future__ import annotations
 
+import json
+import os
+import sys
 import threading
 import time
 
+import msgspec
 from rich.console import Console
 
 
-def monitor(connect: str, colony: str, robots: int | None, seconds: float | None, credentials=None) -> int:
-    """Show a live table of colony ``colony`` at ``connect``; ``credentials``: the monitor's file of a secure colony."""
+def monitor_jsonl(connect: str, colony: str, seconds: float | None, states: bool = False,
+                  exit_on_end: bool = False, credentials=None, stdout=None) -> int:
+    """Print every record of colony ``colony`` as it arrives, one JSON line each (the very line
+    generations.jsonl gets), and with ``states`` every state (a line with ``tick``; robot rows
+    as lists, as on the wire); flushed per line. The header goes to stderr."""
+    from pega.services import bus
+    from pega.services.listener import ColonyFeed
+
+    stdout = stdout or sys.stdout
+    t_end = time.monotonic() + seconds if seconds else float("inf")
+    try:
+        with bus.open_client(connect, credentials=credentials) as session:
+            feed = ColonyFeed(session, colony, states=states, until_end=exit_on_end)
+            try:
+                print(f"monitoring colony {colony} at {connect} (JSON lines on stdout)", file=sys.stderr, flush=True)
+                while (left := t_end - time.monotonic()) > 0:
+                    item = feed.get(timeout=min(left, 0.5))
+                    if item is None and feed.end is not None:
+                        break
+                    if item is not None:
+                        line = json.dumps(item) if "tick" not in item else msgspec.json.encode(item).decode()
+                        stdout.write(line + "\n")
+                        stdout.flush()
+            finally:
+                feed.close()
+    except KeyboardInterrupt:
+        return 0
+    except BrokenPipeError:  # `pega monitor --jsonl | head`: the reader left
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return 0
+    except Exception as exc:
+        print(f"pega monitor: cannot attach to {connect}: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def monitor(connect: str, colony: str, robots: int | None, seconds: float | None, credentials=None,
+            exit_on_end: bool = False) -> int:
+    """Show a live table of colony ``colony`` at ``connect``; ``credentials``: the monitor's file of a
+    secure colony; ``exit_on_end``: return once the colony's run ends."""
     from pega.services import bus
     from pega.services.listener import ColonyListener
 
@@ -17,7 +60,7 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
 
     console = Console()
     holder: dict = {}
-    ready = threading.Event()
+    ready, ended = threading.Event(), threading.Event()
     lock = threading.Lock()
 
     def view_for(n: int) -> ColonyView:  # from the callbacks' threads and this one
@@ -36,7 +79,8 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
 
     try:
         with bus.open_client(connect, credentials=credentials) as session, \
-                ColonyListener(session, colony, on_state=on_state, on_status=on_status):
+                ColonyListener(session, colony, on_state=on_state, on_status=on_status,
+                               on_end=(lambda _end: ended.set()) if exit_on_end else None):
             console.print(f"monitoring colony [bold]{colony}[/] at {connect} (Ctrl-C to stop)")
             if robots:
                 view_for(robots)
@@ -47,8 +91,8 @@ def monitor(connect: str, colony: str, robots: int | None, seconds: float | None
                     return 1
             view = holder["view"]
             with view.live(console):
-                while time.monotonic() < t_end:
-                    time.sleep(0.25)
+                while time.monotonic() < t_end and not ended.wait(0.25):
+                    pass
     except KeyboardInterrupt:
         return 0
     except Exception as exc:

@@ -12,6 +12,7 @@ at exit while a session with a Python callback subscriber is still open).
 from __future__ import annotations
 
 import collections
+import queue
 import threading
 from typing import Callable
 
@@ -75,3 +76,48 @@ class ColonyListener:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class ColonyFeed:
+    """A colony's live records (and states) in arrival order, for a loop on the owner's thread.
+
+    The listener's callbacks only put into a ``queue.Queue``; iterating yields each record as a
+    dict in the field order of generations.jsonl and, with ``states``, each state map (it has a
+    ``tick``, a record never does), and stops after ``world/end`` (``until_end``) or ``close()``.
+    The session stays the caller's to close, after this feed's ``close()``.
+    """
+
+    _END, _CLOSED = object(), object()
+
+    def __init__(self, session, colony: str, *, states: bool = False, until_end: bool = True,
+                 n_bits: int | None = None):
+        self._queue: queue.Queue = queue.Queue()
+        self.end: dict | None = None
+        put = self._queue.put
+        self._listener = ColonyListener(
+            session, colony, n_bits=n_bits, on_status=lambda rec: put(wire.record_to_dict(rec)),
+            on_state=put if states else None, on_end=(lambda end: put((self._END, end))) if until_end else None)
+
+    def get(self, timeout: float | None = None):
+        """The next record or state; None when the run ended, the feed is closed or ``timeout`` passed."""
+        try:
+            item = self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        if item is self._CLOSED:
+            self._queue.put(item)  # every later get() sees it too
+            return None
+        if isinstance(item, tuple) and item[0] is self._END:
+            self.end = item[1]
+            self._queue.put(self._CLOSED)
+            return None
+        return item
+
+    def __iter__(self):
+        while (item := self.get()) is not None:
+            yield item
+
+    def close(self) -> None:
+        """Unsubscribe, and end any iteration (also one blocked on another thread)."""
+        self._listener.close()
+        self._queue.put(self._CLOSED)

@@ -97,9 +97,11 @@ class RobotNode:
                         save_state(self.state_path, self.brain)  # before anyone learns of the record
                     self.outbox.append(rec)
                 rec = replace(self.outbox.popleft(), pid=self.pid, run=self.run) if self.outbox else None
-                self.act_pub.put(wire.encode_act(self.robot, sense.tick, cmd, rec))
                 if rec is not None:
+                    # status ahead of act: the world's end (after our act) then reaches every
+                    # listener after our last record, so a listener may stop on world/end
                     self.status_pub.put(wire.encode_status(rec))
+                self.act_pub.put(wire.encode_act(self.robot, sense.tick, cmd, rec))
         except Exception as exc:
             self.drops.drop("internal", repr(exc))
 
