@@ -160,3 +160,4 @@ class SweepOptions(Options):
     transport: str = "inproc"
     jobs: int = 2
     quiet: bool = False
+    scheduler: str | None = None

@@ -5,4 +5,11 @@ Every part of the project installs under this one name, from the folders of the 
 ``pega.schemas`` (schemas/: every message and file schema), ``pega.services`` (services/: the
 processes' adapters), ``pega.deploy`` (deploy/: the CLI and launcher) and ``pega.analysis``
 (analysis/: reports). No other distribution's ``world`` or ``services`` can clash with them.
+
+The public Python interface is ``pega.run``, ``pega.sweep`` and ``pega.watch`` (pega/api.py;
+README.md has an example); importing ``pega`` loads none of the heavy libraries.
 """
+
+from .api import RunResult, Watch, run, sweep, watch
+
+__all__ = ["RunResult", "Watch", "run", "sweep", "watch"]
