@@ -120,6 +120,53 @@ def test_sweep_fills_every_cell(tmp_path):
         assert {r["robot"] for r in read_records(out / "pega" / f"n{n}" / "generations.jsonl")} == set(range(n))
 
 
+def _frame_records(frame) -> list[dict]:
+    """The record columns of an export table back as generations.jsonl dicts (NA as None)."""
+    from pega.schemas.messages import RECORD_FIELDS
+
+    part = frame[list(RECORD_FIELDS)].astype(object)
+    return part.where(part.notna(), None).to_dict("records")
+
+
+@covers("export")
+def test_export_writes_one_parquet_row_per_record(tmp_path, fast):
+    """`pega export` of a run directory and of a sweep: pandas reads the file as it is, with a
+    row for every JSONL record, the record fields first, the cell and its configuration after."""
+    import pandas as pd
+
+    from pega.analysis.export import PARAMETERS
+    from pega.schemas.messages import RECORD_FIELDS
+
+    run = tmp_path / "run"
+    ok(pega("run", "--config", fast, "--robots", 2, "--generations", 3, "--runs", 2, "--transport", "inproc",
+            "--out", run, "--quiet"))
+    res = ok(pega("export", run))
+    frame = pd.read_parquet(run / "records.parquet")
+    recs = read_records(run / "generations.jsonl")
+    assert f"{len(recs)} records" in res.stdout and len(frame) == len(recs) == 12
+    assert list(frame.columns[:len(RECORD_FIELDS)]) == list(RECORD_FIELDS)
+    assert set(PARAMETERS) | {"run.seed", "world.speed", "brain.eval_s", "world.sensor_faults"} <= set(frame.columns)
+    assert _frame_records(frame) == recs
+    assert set(frame["brain.eval_s"]) == {5.0} and set(frame["transport"]) == {"inproc"}
+    assert set(frame["experiment"]) == {"run"} and set(frame["robots"]) == {2}
+
+    sweep = tmp_path / "sweep"
+    ok(pega("sweep", "--config", fast, "--sizes", "1,2", "--method", "pega,random", "--runs", 1,
+            "--generations", 2, "--out", sweep, "--quiet"))
+    target = tmp_path / "all.parquet"
+    ok(pega("export", sweep, "--out", target))
+    frame = pd.read_parquet(target)
+    cells = [(m, n) for m in ("pega", "random") for n in (1, 2)]
+    recs = [r for m, n in cells for r in read_records(sweep / m / f"n{n}" / "generations.jsonl")]
+    assert len(frame) == len(recs) and _frame_records(frame) == recs
+    by_cell = frame.groupby(["experiment", "method", "robots"]).size().to_dict()
+    assert by_cell == {(f"{m}/n{n}", m, n): len(read_records(sweep / m / f"n{n}" / "generations.jsonl"))
+                       for m, n in cells}
+    assert not (sweep / "records.parquet").exists()
+    bad = pega("export", tmp_path / "fast.toml")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
 @covers("secrets")
 def test_secrets_are_private_files(tmp_path):
     res = ok(pega("secrets", "--out", tmp_path / "s", "--robots", 2))
