@@ -45,6 +45,9 @@ def _common_run_options(p, runs_default="1") -> None:
     p.add_argument("--secure", action="store_true",
                    help="zenoh: the embedded router demands per-run credentials (DIR/secrets/) and applies "
                         "access-control rules (docs/security.md)")
+    p.add_argument("--tls", action="store_true",
+                   help="with --secure: the router listens on a tls/ endpoint and every link is mutual TLS with "
+                        "the colony's CA and certificates (made in DIR/secrets/ if missing)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")
     g.add_argument("--connect", type=endpoint, help="use an existing router instead of embedding one")
@@ -113,7 +116,8 @@ def build_parser() -> Parser:
     rb.add_argument("--ids", required=True, help="robot ids to run here: 0-3, 0-1,4 or all")
     rb.add_argument("--idle", type=positive_float, default=10.0, help="give up after this many seconds without a run")
     rb.add_argument("--credentials-dir", type=Path, metavar="DIR",
-                    help="a secure colony: directory holding robot-K.json (copied from the world host's DIR/secrets/)")
+                    help="a secure colony: directory holding robot-K.json (copied from the world host's "
+                         "DIR/secrets/); with a tls/ --connect also ca.crt, robot-K.crt and robot-K.key")
     rb.set_defaults(func=cmd_robots)
 
     sc = sub.add_parser("secrets", help="make (or keep) the credentials of a secure colony in DIR/secrets/",
@@ -121,6 +125,10 @@ def build_parser() -> Parser:
                                     "to copy robot-K.json to other hosts before the run starts.")
     sc.add_argument("--out", type=Path, required=True, help="the run directory")
     sc.add_argument("--robots", type=positive_int, required=True, help="colony size")
+    sc.add_argument("--tls", action="store_true", help="also the colony's CA and certificates (pega run --secure --tls)")
+    sc.add_argument("--host", action="append", default=[], metavar="HOST",
+                    help="with --tls: a name or address other hosts reach the router by (repeatable; "
+                         "127.0.0.1 and localhost always)")
     sc.set_defaults(func=cmd_secrets)
 
     m = sub.add_parser("monitor", help="watch a running colony (subscribes only)")
@@ -129,7 +137,8 @@ def build_parser() -> Parser:
     m.add_argument("--robots", type=positive_int, help="colony size (default: learned from the bus)")
     m.add_argument("--seconds", type=positive_float, help="stop after this many seconds (default: until Ctrl-C)")
     m.add_argument("--credentials", type=Path, metavar="FILE",
-                   help="a secure colony: the monitor's credentials (DIR/secrets/monitor.json)")
+                   help="a secure colony: the monitor's credentials (DIR/secrets/monitor.json); with a tls/ "
+                        "--connect, ca.crt, monitor.crt and monitor.key beside it")
     m.set_defaults(func=cmd_monitor)
 
     from . import view_cli
@@ -249,15 +258,33 @@ def cmd_robots(args) -> int:
 def cmd_secrets(args) -> int:
     from .security import ensure_secrets
 
+    if args.host and not args.tls:
+        raise ConfigError("--host names the router in its TLS certificate: it needs --tls")
     s = ensure_secrets(args.out, args.robots)
-    print(f"credentials in {s.dir} (give each process only its own file)")
+    if args.tls:
+        from .security import ensure_tls
+
+        ensure_tls(s, args.robots, [f"tls/{h}:0" for h in args.host])
+    print(f"credentials{' and TLS certificates' if args.tls else ''} in {s.dir} "
+          f"(give each process only its own files)")
     return 0
 
 
 def cmd_monitor(args) -> int:
     from .monitor import monitor
 
+    check_client(args.connect, args.credentials)
     return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials)
+
+
+def check_client(connect: str, credentials: Path | None) -> None:
+    """ConfigError unless a client of ``connect`` has what it needs (its credentials, TLS files)."""
+    from pega.services import bus
+
+    try:
+        bus.client_config(connect, credentials=credentials)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 #: Subcommands the launcher runs as processes: their own parsers, so `pega robot --help` works.

@@ -105,6 +105,7 @@ class LaunchOptions(Options):
     connect: str | None = None
     remote_ids: str | None = None
     secure: bool = False
+    tls: bool = False
     view: bool = False
     restart_dead: bool = False
 

@@ -153,7 +153,7 @@ class ZenohColony:
 
     def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view,
                  lanes: int = 1, remote_ids: frozenset[int] = frozenset(), restart_dead: bool = False,
-                 secure: bool = False):
+                 secure: bool = False, tls: bool = False):
         from pega.services import bus, keys, wire
 
         self.cfg, self.out, self.view, self.lanes = cfg, out, view, lanes
@@ -163,7 +163,9 @@ class ZenohColony:
         self.world_restarts = 0
         self.current_run: dict[int, int] = {}
         self.finished = False
-        self.endpoint = connect or listen or bus.free_endpoint()
+        if tls and not secure:
+            raise ValueError("--tls needs --secure")
+        self.endpoint = connect or listen or bus.free_endpoint("tls" if tls else "tcp")
         self.secrets = None
         rx = max(bus.ROUTER_RX_THREADS, cfg.run.robots + 4)  # more than the peers that may go silent at once
         if secure:  # deploy/security.py: per-run credentials, the router demands them and applies ACL rules
@@ -174,7 +176,9 @@ class ZenohColony:
             self.secrets = security.ensure_secrets(out, cfg.run.robots)
             acl = security.access_control([self.lane_name(k) for k in range(lanes)], cfg.run.robots)
             security.write_acl(self.secrets, acl)
-            self.session = bus.open_router(self.endpoint, self.secrets.dictionary_file, acl, rx_threads=rx)
+            router_tls = security.ensure_tls(self.secrets, cfg.run.robots, [self.endpoint]) if tls else None
+            self.session = bus.open_router(self.endpoint, self.secrets.dictionary_file, acl, rx_threads=rx,
+                                           tls=router_tls)
         else:
             self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint, rx_threads=rx)
         self.subs = []
@@ -324,11 +328,12 @@ def finished_runs(out: Path, runs: int) -> set[int]:
 
 def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
            jobs: int = 1, view=None, resume: bool = False, remote_ids: frozenset[int] = frozenset(),
-           restart_dead: bool = False, secure: bool = False) -> dict:
+           restart_dead: bool = False, secure: bool = False, tls: bool = False) -> dict:
     """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through.
 
     With ``secure`` (zenoh only), the embedded router authenticates every process and applies the
-    access-control rules of deploy/security.py; the credentials are in ``out/secrets/``.
+    access-control rules of deploy/security.py; the credentials are in ``out/secrets/``. With ``tls``
+    too, it listens only on a ``tls/`` endpoint and every link is mutual TLS (deploy/tls.py).
 
     With ``resume``, runs that already finished in ``out`` (same configuration) are not redone,
     the others continue from their last checkpoint (or start again: a run is deterministic, so
@@ -336,8 +341,9 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
     running for ``out`` are stopped first. A checkpoint, or a robot state it continues from, that
     does not verify raises ConfigError before any run starts (``check_resumable``).
     """
-    if secure and (cfg.run.transport != "zenoh" or connect):
-        raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
+    from .security import check_secure
+
+    check_secure(cfg.run.transport, secure, tls, listen, connect)
     out.mkdir(parents=True, exist_ok=True)
     cfg_text = to_toml(cfg)
     skip: set[int] = set()
@@ -372,7 +378,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         else:
             lanes = max(1, min(jobs, len(todo)))
             colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes, remote_ids=remote_ids,
-                                 restart_dead=restart_dead, secure=secure)
+                                 restart_dead=restart_dead, secure=secure, tls=tls)
 
             def lane_worker(lane: int) -> None:
                 for r in todo[lane::lanes]:

@@ -4,7 +4,8 @@ Asks the launcher (over the router at --connect) for the colony's configuration 
 starts one robot process per id for that run, waits for them to leave (they exit on the world's
 end), and repeats for the following runs until the launcher says the colony is finished or goes
 quiet for --idle seconds. For a secure colony (`pega run --secure`), --credentials-dir holds
-robot-K.json for each id run here (copied from the world host's DIR/secrets/).
+robot-K.json for each id run here (copied from the world host's DIR/secrets/); with a ``tls/``
+--connect (`pega run --secure --tls`) also ca.crt, robot-K.crt and robot-K.key.
 """
 
 from __future__ import annotations
@@ -48,9 +49,12 @@ def query_config(session, colony: str) -> dict | None:
     return None
 
 
-def credentials_for(credentials_dir: Path | None, robot: int) -> list[str]:
-    """``--credentials DIR/robot-K.json`` for a secure colony's robot K (checked), else nothing."""
+def credentials_for(credentials_dir: Path | None, robot: int, connect: str = "") -> list[str]:
+    """``--credentials DIR/robot-K.json`` for a secure colony's robot K (checked, and its TLS files
+    for a ``tls/`` endpoint), else nothing."""
     if credentials_dir is None:
+        if connect.startswith("tls/"):
+            raise ConfigError("a tls/ --connect needs --credentials-dir (the robots' credentials and certificates)")
         return []
     from pega.services import bus
 
@@ -60,7 +64,7 @@ def credentials_for(credentials_dir: Path | None, robot: int) -> list[str]:
 
     path = Secrets(Path(credentials_dir)).credentials(robot_user(robot))
     try:
-        bus.read_credentials(path)
+        bus.client_config(connect or "tcp/127.0.0.1:1", credentials=path)
     except ValueError as exc:
         raise ConfigError(f"{exc} (copy it from the world host's DIR/{SECRETS_DIR}/)") from None
     return ["--credentials", str(path)]
@@ -77,7 +81,7 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
 
     last_run, served, quiet_since = None, 0, time.monotonic()
     # a secure colony: the configuration is queried as the first of our robots
-    query_as = credentials_for(credentials_dir, 0 if ids_text == "all" else parse_ids(ids_text)[0])
+    query_as = credentials_for(credentials_dir, 0 if ids_text == "all" else parse_ids(ids_text)[0], connect)
     workdir = Path(tempfile.mkdtemp(prefix="pega-robots-"))
     with bus.open_client(connect, credentials=query_as[1] if query_as else None) as session:
         while True:
@@ -104,7 +108,7 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
             write_text_atomic(cfg_path, info["toml"])
             run = info["run"]
             log(f"run {run}: starting robots {ids_text} of colony {colony}")
-            creds = {i: credentials_for(credentials_dir, i) for i in ids}
+            creds = {i: credentials_for(credentials_dir, i, connect) for i in ids}
             procs = [spawn("pega.services.robot_node", ["--config", str(cfg_path), "--run", str(run), "--connect",
                                                    connect, "--colony", colony, "--id", str(i),
                                                    *creds[i]],

@@ -40,9 +40,16 @@ def _start_view(cfg: ColonyConfig, out: Path, opts: LaunchOptions) -> tuple[subp
 
     if cfg.run.transport != "zenoh":
         raise ConfigError("--view needs --transport zenoh (the view attaches over the bus)")
-    endpoint = opts.connect or opts.listen or free_endpoint()
+    endpoint = opts.connect or opts.listen or free_endpoint("tls" if opts.tls else "tcp")
     colony = cfg.run.colony if opts.jobs == 1 else f"{cfg.run.colony}.0"
     extra = ["--exit-on-end"] if cfg.run.runs == 1 else []
+    if opts.secure:  # the view watches as the monitor (made now: it checks its files at once)
+        from . import security
+
+        s = security.ensure_secrets(out, cfg.run.robots)
+        if opts.tls:
+            security.ensure_tls(s, cfg.run.robots, [endpoint])
+        extra += ["--credentials", str(s.credentials(security.MONITOR))]
     viewer = spawn("pega.deploy.cli", ["view", "--connect", endpoint, "--colony", colony, *extra],
                    out / "logs" / "view.log")
     return viewer, opts.listen or (None if opts.connect else endpoint)
@@ -53,9 +60,10 @@ def run_with_progress(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console
     from .launcher import launch, stop_all
     from .progress import ColonyView
 
+    from .security import check_secure
+
     remote = _remote_ids(cfg, opts)
-    if opts.secure and (cfg.run.transport != "zenoh" or opts.connect):
-        raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
+    check_secure(cfg.run.transport, opts.secure, opts.tls, opts.listen, opts.connect)
     view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task,
                       table=opts.jobs == 1, width=console.width)
     live = None if opts.quiet else view.live(console)
@@ -68,7 +76,7 @@ def run_with_progress(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console
             live.start()
         return launch(cfg, out, listen=listen, connect=opts.connect, jobs=opts.jobs, view=view,
                       remote_ids=remote, resume=opts.resume is not None, restart_dead=opts.restart_dead,
-                      secure=opts.secure), False
+                      secure=opts.secure, tls=opts.tls), False
     except KeyboardInterrupt:
         return json.loads((out / "summary.json").read_text()), True
     finally:

@@ -135,6 +135,27 @@ def ensure_secrets(out: Path, robots: int) -> Secrets:
     return s
 
 
+def check_secure(transport: str, secure: bool, tls: bool, listen: str | None, connect: str | None) -> None:
+    """ConfigError unless --secure, --tls and --listen fit together (see docs/security.md)."""
+    from pega.schemas.config import ConfigError
+
+    if secure and (transport != "zenoh" or connect):
+        raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
+    if tls and not secure:
+        raise ConfigError("--tls needs --secure (the certificates are made with the credentials)")
+    if listen and listen.startswith("tls/") != tls:
+        raise ConfigError(f"--listen {listen}: the router listens on a tls/HOST:PORT endpoint with --tls, "
+                          f"and only with it")
+
+
+def ensure_tls(s: Secrets, robots: int, endpoints=()):
+    """The colony's CA and certificates beside the credentials (deploy/tls.py), the router's naming
+    the hosts of ``endpoints`` too; returns the router's files."""
+    from . import tls
+
+    return tls.ensure_tls(s.dir, users(robots), tls.router_hosts(endpoints))
+
+
 def write_acl(s: Secrets, acl: dict) -> Path:
     """Write the rules the router applies next to the credentials, for inspection."""
     path = s.dir / ACL_FILE

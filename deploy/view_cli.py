@@ -19,6 +19,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--connect", type=endpoint, default="tcp/127.0.0.1:7447",
                    help="the colony's router (default tcp/127.0.0.1:7447)")
     v.add_argument("--colony", type=colony_name, default="default", help="colony name (default 'default')")
+    v.add_argument("--credentials", type=Path, metavar="FILE",
+                   help="a secure colony: the monitor's credentials (DIR/secrets/monitor.json); with a tls/ "
+                        "--connect, ca.crt, monitor.crt and monitor.key beside it")
     v.add_argument("--size", type=window_size, default=(1100, 700), metavar="WxH", help="window size (default 1100x700)")
     v.add_argument("--fps", type=positive_float, default=30.0, help="frame rate cap (default 30)")
     v.add_argument("--seconds", type=positive_float, help="close after this many seconds (default: until q)")
@@ -64,10 +67,17 @@ def _fail(command: str, message: str) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run `pega view` or `pega replay`."""
     if args.command == "view":
-        from .view import window
+        from pega.schemas.config import ConfigError
+
+        from .cli import check_client
 
         try:
-            return window.run_live(args.connect, args.colony, size=args.size, fps=args.fps, seconds=args.seconds,
+            check_client(args.connect, args.credentials)  # before pygame: a bad file is one line, exit 2
+        except ConfigError as exc:
+            return _fail("view", str(exc))
+        from .view import window
+        try:
+            return window.run_live(args.connect, args.colony, credentials=args.credentials, size=args.size, fps=args.fps, seconds=args.seconds,
                                    exit_on_end=args.exit_on_end, snapshot=args.snapshot, report=args.report,
                                    low_priority=args.priority == "low")
         except window.WindowError as exc:

@@ -1,5 +1,6 @@
 """The Zenoh configuration, built in one place: mode, endpoints, scouting off, lease, reconnection,
-and (for a secure colony) user/password authentication and the router's access-control rules."""
+and (for a secure colony) user/password authentication, the router's access-control rules and TLS
+(``tls/`` endpoints, mutual: the files are made by deploy/tls.py)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import json
 import os
 import socket
 import stat
+from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
@@ -14,11 +16,16 @@ import zenoh
 from pega.schemas.atomic import write_text_atomic
 
 
-def free_endpoint() -> str:
-    """A loopback TCP endpoint on a port that was free a moment ago."""
+def free_endpoint(proto: str = "tcp") -> str:
+    """A loopback TCP (or ``tls``) endpoint on a port that was free a moment ago."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+        return f"{proto}/127.0.0.1:{s.getsockname()[1]}"
+
+
+def endpoint_host(ep: str) -> str:
+    """The host part of an endpoint 'proto/host:port'."""
+    return ep.partition("/")[2].rpartition(":")[0]
 
 
 def check_endpoint(ep: str) -> str:
@@ -44,10 +51,11 @@ ROUTER_RX_THREADS = 32
 
 def config(mode: str, listen: str | None = None, connect: str | None = None,
            lease_ms: int | None = None, user: str | None = None, password: str | None = None,
-           connect_timeout_ms: int = 10000) -> zenoh.Config:
+           connect_timeout_ms: int = 10000, tls: TlsFiles | None = None) -> zenoh.Config:
     """A Zenoh config: 'router' listening on ``listen`` or 'client' connecting to ``connect``.
 
     ``user``/``password``: the usrpwd credentials this session presents to a secure router.
+    ``tls``: the CA and this side's certificate and key for ``tls/`` endpoints (mutual TLS).
     """
     c = zenoh.Config()
     c.insert_json5("mode", json.dumps(mode))
@@ -68,7 +76,57 @@ def config(mode: str, listen: str | None = None, connect: str | None = None,
             raise ValueError("usrpwd authentication needs both a user and a password")
         c.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
         c.insert_json5("transport/auth/usrpwd/password", json.dumps(password))
+    if tls is not None:
+        side = "listen" if mode == "router" else "connect"
+        section = {"root_ca_certificate": str(tls.ca), "enable_mtls": True, "verify_name_on_connect": True}
+        if tls.cert is not None:
+            section |= {f"{side}_certificate": str(tls.cert), f"{side}_private_key": str(tls.key)}
+        c.insert_json5("transport/link/tls", json.dumps(section))
+        if mode == "router":
+            c.insert_json5("transport/link/protocols", json.dumps(["tls"]))
     return c
+
+
+# -- TLS files: the colony's CA, and a certificate and key per side --------------------------------
+
+TLS_CA = "ca.crt"
+
+
+@dataclass(frozen=True)
+class TlsFiles:
+    """PEM files of one side of a TLS link: the colony's CA, this side's certificate and its key."""
+
+    ca: Path
+    cert: Path | None = None
+    key: Path | None = None
+
+    def check(self) -> TlsFiles:
+        """Self if every file is there, readable and PEM (the key its owner's only); else ValueError."""
+        for path, what, marker in ((self.ca, "CA certificate", b"-----BEGIN CERTIFICATE-----"),
+                                   (self.cert, "certificate", b"-----BEGIN CERTIFICATE-----"),
+                                   (self.key, "private key", b"PRIVATE KEY-----")):
+            if path is None:
+                continue
+            try:
+                mode, data = path.stat().st_mode, path.read_bytes()
+            except OSError as exc:
+                raise ValueError(f"cannot read TLS {what} {path}: {exc.strerror}") from None
+            if marker not in data:
+                raise ValueError(f"TLS {what} {path} is not PEM")
+            if path == self.key and mode & (stat.S_IRWXG | stat.S_IRWXO):
+                raise ValueError(f"TLS private key {path} is accessible by others "
+                                 f"(mode {stat.S_IMODE(mode):04o}); chmod 600 {path}")
+        return self
+
+
+def tls_beside(credentials: str | Path | None, ca: str | Path | None = None) -> TlsFiles:
+    """A client's TLS files, beside its credentials file ``DIR/<user>.json``: ``DIR/ca.crt`` (or
+    ``ca``), ``DIR/<user>.crt`` and ``DIR/<user>.key``; checked (ValueError)."""
+    if credentials is None:
+        raise ValueError("a tls/ endpoint needs credentials: the certificates lie beside them")
+    path = Path(credentials)
+    return TlsFiles(Path(ca) if ca else path.with_name(TLS_CA), path.with_suffix(".crt"),
+                    path.with_suffix(".key")).check()
 
 
 # -- credentials files: {"user": ..., "password": ...}, readable by their owner only -----------------
@@ -96,12 +154,20 @@ def read_credentials(path: str | Path) -> tuple[str, str]:
     return data["user"], data["password"]
 
 
+def client_config(connect: str, lease_ms: int | None = None, credentials: str | Path | None = None,
+                  connect_timeout_ms: int = 10000) -> zenoh.Config:
+    """The config of ``open_client`` (checks the files; ValueError)."""
+    user, password = read_credentials(credentials) if credentials else (None, None)
+    tls = tls_beside(credentials) if connect.startswith("tls/") else None
+    return config("client", connect=connect, lease_ms=lease_ms, user=user, password=password,
+                  connect_timeout_ms=connect_timeout_ms, tls=tls)
+
+
 def open_client(connect: str, lease_ms: int | None = None, credentials: str | Path | None = None,
                 connect_timeout_ms: int = 10000) -> zenoh.Session:
-    """A client session to the router at ``connect``, authenticated with the ``credentials`` file if given."""
-    user, password = read_credentials(credentials) if credentials else (None, None)
-    return zenoh.open(config("client", connect=connect, lease_ms=lease_ms, user=user, password=password,
-                             connect_timeout_ms=connect_timeout_ms))
+    """A client session to the router at ``connect``, authenticated with the ``credentials`` file if
+    given; a ``tls/`` endpoint uses the TLS files beside that file (``tls_beside``)."""
+    return zenoh.open(client_config(connect, lease_ms, credentials, connect_timeout_ms))
 
 
 # -- the router of a secure colony ----------------------------------------------------------------
@@ -135,10 +201,12 @@ def access_control(grants: dict[str, list[tuple[str, tuple[str, ...], list[str]]
 
 
 def router_config(listen: str, dictionary_file: str | Path | None = None,
-                  acl: dict | None = None) -> zenoh.Config:
+                  acl: dict | None = None, tls: TlsFiles | None = None) -> zenoh.Config:
     """An embedded router's config; with ``dictionary_file`` (lines ``user:password``) it admits only
-    clients presenting one of those credentials, with ``acl`` (from ``access_control``) it filters."""
-    c = config("router", listen=listen)
+    clients presenting one of those credentials, with ``acl`` (from ``access_control``) it filters,
+    with ``tls`` (its ``tls/`` endpoint) it speaks only TLS and only to clients whose certificate the
+    colony's CA signed."""
+    c = config("router", listen=listen, tls=tls.check() if tls is not None else None)
     if dictionary_file is not None:
         c.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(dictionary_file)))
     if acl is not None:
@@ -147,7 +215,7 @@ def router_config(listen: str, dictionary_file: str | Path | None = None,
 
 
 def open_router(listen: str, dictionary_file: str | Path | None = None, acl: dict | None = None,
-                rx_threads: int = ROUTER_RX_THREADS) -> zenoh.Session:
+                rx_threads: int = ROUTER_RX_THREADS, tls: TlsFiles | None = None) -> zenoh.Session:
     """An embedded router listening on ``listen`` (loopback by default); secure with the two optional
     arguments (see ``router_config``). The router's own session needs no credentials and its puts are
     not subject to the ingress rules (they reach a client where that client's egress rules allow);
@@ -157,11 +225,12 @@ def open_router(listen: str, dictionary_file: str | Path | None = None, acl: dic
     go silent at once (see ``ROUTER_RX_THREADS``). Zenoh reads them from ZENOH_RUNTIME when the
     process opens its first session, so they apply only if this is the first one (and ZENOH_RUNTIME
     is not set already); the variable is removed again so child processes do not inherit it."""
+    c = router_config(listen, dictionary_file, acl, tls)
     if "ZENOH_RUNTIME" in os.environ:
-        return zenoh.open(router_config(listen, dictionary_file, acl))
+        return zenoh.open(c)
     os.environ["ZENOH_RUNTIME"] = f"(rx: (worker_threads: {int(rx_threads)}))"
     try:
-        return zenoh.open(router_config(listen, dictionary_file, acl))
+        return zenoh.open(c)
     finally:
         del os.environ["ZENOH_RUNTIME"]
 

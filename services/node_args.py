@@ -18,7 +18,8 @@ def node_parser(prog: str, description: str) -> argparse.ArgumentParser:
     p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--colony", help="colony name (default: the config's)")
     p.add_argument("--credentials", metavar="FILE",
-                   help="usrpwd credentials file (mode 0600) for a secure colony's router (pega run --secure)")
+                   help="usrpwd credentials file (mode 0600) for a secure colony's router (pega run --secure); "
+                        "a tls/ --connect uses ca.crt, <user>.crt and <user>.key beside it")
     return p
 
 
@@ -27,8 +28,8 @@ def load_node(args: argparse.Namespace, prog: str) -> tuple[ColonyConfig, str]:
     try:
         cfg = load(args.config)
         bus.check_endpoint(args.connect)
-        if getattr(args, "credentials", None):
-            bus.read_credentials(args.credentials)
+        if getattr(args, "credentials", None) or args.connect.startswith("tls/"):
+            bus.client_config(args.connect, credentials=getattr(args, "credentials", None))
         return cfg, keys.check_colony(args.colony or cfg.run.colony)
     except (ConfigError, ValueError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)

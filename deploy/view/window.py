@@ -73,7 +73,8 @@ def draw_hint(surface: pygame.Surface, text: str, options: ViewOptions, renderer
 
 
 # -- live ---------------------------------------------------------------------------------------
-def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.Event, holder: dict) -> None:
+def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.Event, holder: dict,
+                  credentials=None) -> None:
     """Open a client session (retrying while no router answers) and listen; never publishes.
     The payloads go to ``model`` undecoded: it decodes only the newest state, on the window's thread."""
     from pega.services import bus
@@ -81,7 +82,7 @@ def _connect_loop(endpoint: str, colony: str, model: LiveModel, stop: threading.
 
     while not stop.is_set():
         try:
-            session = bus.open_client(endpoint, connect_timeout_ms=1000)
+            session = bus.open_client(endpoint, credentials=credentials, connect_timeout_ms=1000)
         except Exception as exc:  # no router yet: try again
             if "error" not in holder:
                 print(f"pega view: no router at {endpoint} yet; retrying", file=sys.stderr, flush=True)
@@ -115,8 +116,10 @@ def lower_priority() -> str:
 
 def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
              seconds: float | None = None, exit_on_end: bool = False, snapshot: Path | None = None,
-             report: bool = False, low_priority: bool = True) -> int:
+             report: bool = False, low_priority: bool = True, credentials: Path | None = None) -> int:
     """`pega view`: a window on a running colony (subscribes only). Returns an exit code.
+
+    ``credentials``: the monitor's file of a secure colony (a ``tls/`` endpoint: its TLS files beside).
 
     Starts before the colony exists (retries the router, shows "waiting for colony state"), keeps
     the last frame when the colony ends ("ended"); ``exit_on_end`` closes it then instead, and
@@ -132,7 +135,7 @@ def run_live(endpoint: str, colony: str, size=(1100, 700), fps: float = 30.0,
     holder: dict = {}
     previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
     screen = _open_window(size, f"pega view - {colony} @ {endpoint}")
-    connector = threading.Thread(target=_connect_loop, args=(endpoint, colony, model, stop, holder),
+    connector = threading.Thread(target=_connect_loop, args=(endpoint, colony, model, stop, holder, credentials),
                                  name="pega-view-connect", daemon=True)
     connector.start()
     controls = Controls(options)
