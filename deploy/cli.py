@@ -272,19 +272,10 @@ def cmd_secrets(args) -> int:
 
 def cmd_monitor(args) -> int:
     from .monitor import monitor
+    from .security import check_client
 
     check_client(args.connect, args.credentials)
     return monitor(args.connect, args.colony, args.robots, args.seconds, credentials=args.credentials)
-
-
-def check_client(connect: str, credentials: Path | None) -> None:
-    """ConfigError unless a client of ``connect`` has what it needs (its credentials, TLS files)."""
-    from pega.services import bus
-
-    try:
-        bus.client_config(connect, credentials=credentials)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
 
 
 #: Subcommands the launcher runs as processes: their own parsers, so `pega robot --help` works.

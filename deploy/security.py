@@ -148,6 +148,16 @@ def check_secure(transport: str, secure: bool, tls: bool, listen: str | None, co
                           f"and only with it")
 
 
+def check_client(connect: str, credentials: Path | None) -> None:
+    """ConfigError unless a client of ``connect`` has what it needs (its credentials, TLS files)."""
+    from pega.schemas.config import ConfigError
+
+    try:
+        bus.client_config(connect, credentials=credentials)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def ensure_tls(s: Secrets, robots: int, endpoints=()):
     """The colony's CA and certificates beside the credentials (deploy/tls.py), the router's naming
     the hosts of ``endpoints`` too; returns the router's files."""

@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     if args.command == "view":
         from pega.schemas.config import ConfigError
 
-        from .cli import check_client
+        from .security import check_client
 
         try:
             check_client(args.connect, args.credentials)  # before pygame: a bad file is one line, exit 2
