@@ -16,8 +16,9 @@ world     sends     put on robot/<every K>/sense, world/state, world/end; subscr
                     its liveliness token alive/world
           receives  robot/*/act, robot/*/status, liveliness tokens alive/robot/*, and the
                     declarations of subscribers to what it may put
-monitor   sends     subscriptions to world/state and robot/*/status (no put, no token, no query)
-          receives  world/state and robot/*/status
+monitor   sends     subscriptions to world/state, robot/*/status and world/end (no put, no token,
+                    no query)
+          receives  world/state, robot/*/status and world/end (so a view or `pega.watch` ends with the run)
 
 Everything else (a robot's put on another robot's key, on sense or world/*, anyone's put on
 world/end but the world's, the monitor's puts, a token on another robot's key) is dropped by the
@@ -76,7 +77,7 @@ def grants(colonies: list[str], robots: int) -> dict[str, list]:
         (E, (bus.LIVELINESS_TOKEN,), [keys.all_alive(c) for c in colonies]),
         (I, (bus.LIVELINESS_TOKEN,), [keys.world_alive(c) for c in colonies]),
     ]
-    watched = [key for c in colonies for key in (keys.state(c), keys.all_status(c))]
+    watched = [key for c in colonies for key in (keys.state(c), keys.all_status(c), keys.end(c))]
     out[MONITOR] = [
         (I, (bus.DECLARE_SUBSCRIBER,), watched),
         (E, (bus.PUT,), watched),

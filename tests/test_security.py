@@ -219,7 +219,7 @@ def test_each_user_receives_only_its_own_keys(tmp_path):
                       keys.act(C, 0)),
             "monitor": ([keys.state(C), keys.all_status(C), keys.all_acts(C), keys.sense(C, 0), keys.end(C),
                          everything],
-                        {keys.state(C), *(keys.status(C, r) for r in range(ROBOTS))}, keys.state(C)),
+                        {keys.state(C), keys.end(C), *(keys.status(C, r) for r in range(ROBOTS))}, keys.state(C)),
         }
         for user, (subscriptions, allowed, settle_key) in cases.items():
             prefix = f"probe to {user} ".encode()
