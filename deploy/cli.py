@@ -12,8 +12,11 @@ from pathlib import Path
 
 from pega.schemas.config import ColonyConfig, ConfigError, load
 
-from .cli_types import (LaunchOptions, Parser, ReproduceOptions, RunChanges, SweepOptions, colony_name,
-                        endpoint, nonneg_int, positive_float, positive_int)
+from .cli_types import (CommandFailed, LaunchOptions, Parser, ReproduceOptions, RunChanges, SweepOptions,
+                        colony_name, endpoint, nonneg_int, positive_float, positive_int, scheduler_address)
+
+SCHEDULER_HELP = ("run on the Dask cluster of this scheduler, tcp://HOST:PORT (one task per run; zenoh: per "
+                  "colony); results go to --out, which every worker must share (docs/cluster.md)")
 
 
 def _common_run_options(p, runs_default="1") -> None:
@@ -45,6 +48,7 @@ def _common_run_options(p, runs_default="1") -> None:
     p.add_argument("--secure", action="store_true",
                    help="zenoh: the embedded router demands per-run credentials (DIR/secrets/) and applies "
                         "access-control rules (docs/security.md)")
+    p.add_argument("--scheduler", type=scheduler_address, metavar="tcp://HOST:PORT", help=SCHEDULER_HELP)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")
     g.add_argument("--connect", type=endpoint, help="use an existing router instead of embedding one")
@@ -84,6 +88,7 @@ def build_parser() -> Parser:
     rp.add_argument("--only", help=f"comma-separated subset of: {', '.join(EXPERIMENTS)}")
     rp.add_argument("--force", action="store_true", help="redo experiments already in --out")
     rp.add_argument("--quiet", action="store_true", help="no live progress")
+    rp.add_argument("--scheduler", type=scheduler_address, metavar="tcp://HOST:PORT", help=SCHEDULER_HELP)
     rp.set_defaults(func=cmd_reproduce)
 
     sw = sub.add_parser("sweep", help="colony sizes x methods, resumable; `pega report DIR` draws it",
@@ -104,6 +109,7 @@ def build_parser() -> Parser:
     sw.add_argument("--transport", choices=("zenoh", "inproc"), default="inproc")
     sw.add_argument("--jobs", type=positive_int, default=2)
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument("--scheduler", type=scheduler_address, metavar="tcp://HOST:PORT", help=SCHEDULER_HELP)
     sw.set_defaults(func=cmd_sweep)
 
     rb = sub.add_parser("robots", help="run some robot processes here for a colony whose world is elsewhere",
@@ -281,6 +287,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"pega {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except CommandFailed as exc:
+        print(f"pega {args.command}: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -64,6 +64,19 @@ def endpoint(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def scheduler_address(text: str) -> str:
+    """An argparse type: a Dask scheduler address, tcp://HOST:PORT (or tls://HOST:PORT)."""
+    scheme, sep, rest = text.partition("://")
+    host, colon, port = rest.rpartition(":")
+    if sep and scheme in ("tcp", "tls") and colon and host and port.isdigit() and 0 < int(port) < 65536:
+        return text
+    raise argparse.ArgumentTypeError(f"expected a Dask scheduler address tcp://HOST:PORT, got {text!r}")
+
+
+class CommandFailed(Exception):
+    """A command that could not finish (not a bad argument): one line on stderr, exit code 1."""
+
+
 def colony_name(text: str) -> str:
     """An argparse type: a colony name usable in key expressions."""
     from pega.services.keys import check_colony
@@ -107,6 +120,7 @@ class LaunchOptions(Options):
     secure: bool = False
     view: bool = False
     restart_dead: bool = False
+    scheduler: str | None = None  # a Dask scheduler to run on (deploy/cluster.py); None: here
 
 
 @dataclass(frozen=True, slots=True)
@@ -141,6 +155,7 @@ class ReproduceOptions(Options):
     only: str | None = None
     force: bool = False
     quiet: bool = False
+    scheduler: str | None = None  # a Dask scheduler to run on (deploy/cluster.py); None: here
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,3 +175,4 @@ class SweepOptions(Options):
     transport: str = "inproc"
     jobs: int = 2
     quiet: bool = False
+    scheduler: str | None = None  # a Dask scheduler to run on (deploy/cluster.py); None: here

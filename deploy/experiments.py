@@ -53,7 +53,7 @@ def reproduce(args: ReproduceOptions, console) -> int:
                                                transport=args.transport, colony=f"reproduce-{name}")
         t0 = time.perf_counter()
         # Each experiment directory is resumable: its finished runs are kept, the rest redone.
-        launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, resume=out if (out / "config.toml").exists()
+        launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler, resume=out if (out / "config.toml").exists()
                                and not args.force else None)
         summary, interrupted = run_with_progress(cfg, out, launch, console)
         if interrupted:

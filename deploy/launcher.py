@@ -76,9 +76,10 @@ def run_inproc_one(cfg_toml: str, run: int, out: str, view=None, resume: bool = 
                     on_state=view.on_state if view is not None else None)
 
 
-def robot_state_path(out: Path, run: int, robot: int) -> Path:
-    """Robot ``robot``'s non-volatile memory (a pega_core.state record) in run ``run`` of ``out``."""
-    return run_dir(out, run) / "state" / f"robot-{robot:03d}.state"
+def robot_state_path(out: Path, run: int, robot: int, directory: Path | None = None) -> Path:
+    """Robot ``robot``'s non-volatile memory (a pega_core.state record) in run ``run`` of ``out``
+    (in the run directory ``directory`` if given: a cluster task's staging directory)."""
+    return (directory or run_dir(out, run)) / "state" / f"robot-{robot:03d}.state"
 
 
 def check_resumable(cfg: ColonyConfig, out: Path, runs: list[int], robot_files: bool) -> None:
@@ -162,6 +163,7 @@ class ZenohColony:
         self.restarts = 0
         self.world_restarts = 0
         self.current_run: dict[int, int] = {}
+        self.stage: dict[int, Path] = {}  # run -> the directory it writes instead of runs/NNN (cluster tasks)
         self.finished = False
         self.endpoint = connect or listen or bus.free_endpoint()
         self.secrets = None
@@ -215,8 +217,9 @@ class ZenohColony:
         common = ["--config", cfg_path, "--run", str(run), "--connect", self.endpoint,
                   "--colony", self.lane_name(lane)]
         logs = self.out / "logs"
-        ck = read_checkpoint(run_dir(self.out, run)) if resume and not self.remote_ids else None
-        world = spawn("pega.services.world_node", [*common, "--out", str(run_dir(self.out, run)),
+        d = self.stage.get(run) or run_dir(self.out, run)
+        ck = read_checkpoint(d) if resume and not self.remote_ids else None
+        world = spawn("pega.services.world_node", [*common, "--out", str(d),
                                               *(["--resume"] if ck else []), *self.credentials_args()],
                       logs / f"world-{run:03d}.log")
         self.current_run[lane] = run
@@ -233,7 +236,7 @@ class ZenohColony:
 
     def state_path(self, run: int, robot: int) -> Path:
         """Robot ``robot``'s non-volatile memory in run ``run``."""
-        return robot_state_path(self.out, run, robot)
+        return robot_state_path(self.out, run, robot, self.stage.get(run))
 
     def _spawn_robot(self, lane: int, run: int, robot: int, resume: bool = False,
                      from_tick: int | None = None) -> subprocess.Popen:
@@ -308,18 +311,49 @@ class ZenohColony:
 FINISHED = ("done", "budget")
 
 
+def is_finished(run_directory: Path) -> bool:
+    """Does the run directory hold a summary of a normal end?"""
+    try:
+        return json.loads((Path(run_directory) / "summary.json").read_text()).get("end") in FINISHED
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
 def finished_runs(out: Path, runs: int) -> set[int]:
     """Runs whose run directory holds a summary of a normal end."""
-    done = set()
-    for r in range(runs):
-        path = run_dir(out, r) / "summary.json"
-        if path.exists():
-            try:
-                if json.loads(path.read_text()).get("end") in FINISHED:
-                    done.add(r)
-            except json.JSONDecodeError:
-                pass
-    return done
+    return {r for r in range(runs) if is_finished(run_dir(out, r))}
+
+
+def prepare(cfg: ColonyConfig, out: Path, resume: bool, checkpoints: bool = True,
+            remote_ids: frozenset[int] = frozenset()) -> list[int]:
+    """Make ``out`` ready for the runs of ``cfg`` and return those to do (see ``launch``); with
+    ``checkpoints``, check those a resume continues from."""
+    out.mkdir(parents=True, exist_ok=True)
+    cfg_text = to_toml(cfg)
+    skip: set[int] = set()
+    if resume and (out / "config.toml").exists():
+        if (out / "config.toml").read_text() != cfg_text:
+            raise ConfigError(f"{out} holds runs of another configuration; cannot resume them "
+                              f"(choose another directory, or --force to start again)")
+        skip = finished_runs(out, cfg.run.runs)
+        reap_orphans(out)  # first: nothing may write a checkpoint while it is checked
+    todo = [r for r in range(cfg.run.runs) if r not in skip]
+    if resume and checkpoints:
+        check_resumable(cfg, out, todo, robot_files=cfg.run.transport == "zenoh" and not remote_ids)
+    write_text_atomic(out / "config.toml", cfg_text)
+    return todo
+
+
+def write_summary(cfg: ColonyConfig, out: Path, t0: float, failed: list[int], colony=None, **extra) -> dict:
+    """Merge the runs in ``out`` into its generations.jsonl and summary.json (returned)."""
+    summary = merge_runs(out, cfg.run.runs)
+    summary["wall_s"] = round(time.perf_counter() - t0, 3)
+    summary["transport"] = cfg.run.transport
+    summary["failed_runs"] = sorted(failed)
+    summary["restarts"] = colony.restarts if colony is not None else 0
+    summary["world_restarts"] = colony.world_restarts if colony is not None else 0
+    write_json_atomic(out / "summary.json", summary | extra)
+    return summary | extra
 
 
 def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
@@ -338,20 +372,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
     """
     if secure and (cfg.run.transport != "zenoh" or connect):
         raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
-    out.mkdir(parents=True, exist_ok=True)
-    cfg_text = to_toml(cfg)
-    skip: set[int] = set()
-    if resume and (out / "config.toml").exists():
-        if (out / "config.toml").read_text() != cfg_text:
-            raise ConfigError(f"{out} holds runs of another configuration; cannot resume them "
-                              f"(choose another directory, or --force to start again)")
-        skip = finished_runs(out, cfg.run.runs)
-        reap_orphans(out)  # first: nothing may write a checkpoint while it is checked
-    runs = cfg.run.runs
-    todo = [r for r in range(runs) if r not in skip]
-    if resume:
-        check_resumable(cfg, out, todo, robot_files=cfg.run.transport == "zenoh" and not remote_ids)
-    write_text_atomic(out / "config.toml", cfg_text)
+    todo = prepare(cfg, out, resume, remote_ids=remote_ids)
     t0 = time.perf_counter()
     failed = []
     colony = None
@@ -392,11 +413,5 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
             finally:
                 colony.close()
     finally:
-        summary = merge_runs(out, runs)
-        summary["wall_s"] = round(time.perf_counter() - t0, 3)
-        summary["transport"] = cfg.run.transport
-        summary["failed_runs"] = failed
-        summary["restarts"] = colony.restarts if colony is not None else 0
-        summary["world_restarts"] = colony.world_restarts if colony is not None else 0
-        write_json_atomic(out / "summary.json", summary)
+        summary = write_summary(cfg, out, t0, failed, colony)
     return summary

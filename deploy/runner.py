@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from contextlib import ExitStack
 from pathlib import Path
 
 from pega.schemas.config import ColonyConfig, ConfigError
@@ -50,14 +51,30 @@ def _start_view(cfg: ColonyConfig, out: Path, opts: LaunchOptions) -> tuple[subp
 
 def run_with_progress(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console) -> tuple[dict, bool]:
     """Launch ``cfg`` into ``out`` with live progress; (merged summary, interrupted?)."""
-    from .launcher import launch, stop_all
     from .progress import ColonyView
 
     remote = _remote_ids(cfg, opts)
+    if opts.scheduler:
+        given = [f"--{k.replace('_', '-')}" for k in ("view", "restart_dead", "remote_ids", "secure", "listen",
+                                                      "connect") if getattr(opts, k)]
+        if given:
+            raise ConfigError(f"--scheduler runs every colony on a worker with its own router; drop {', '.join(given)}")
     if opts.secure and (cfg.run.transport != "zenoh" or opts.connect):
         raise ConfigError("--secure needs --transport zenoh and the embedded router (not --connect)")
     view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task,
-                      table=opts.jobs == 1, width=console.width)
+                      table=opts.jobs == 1 and not opts.scheduler, width=console.width)
+    with ExitStack() as stack:
+        client = None
+        if opts.scheduler:
+            from .cluster import connect
+
+            client = stack.enter_context(connect(opts.scheduler))  # before any output: a bad address is one line
+        return _run(cfg, out, opts, console, view, remote, client)
+
+
+def _run(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console, view, remote, client) -> tuple[dict, bool]:
+    from .launcher import launch, stop_all
+
     live = None if opts.quiet else view.live(console)
     viewer = None
     try:
@@ -66,6 +83,10 @@ def run_with_progress(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console
             viewer, listen = _start_view(cfg, out, opts)
         if live:
             live.start()
+        if client is not None:
+            from .cluster import launch_on
+
+            return launch_on(cfg, out, client, opts.scheduler, view, resume=opts.resume is not None), False
         return launch(cfg, out, listen=listen, connect=opts.connect, jobs=opts.jobs, view=view,
                       remote_ids=remote, resume=opts.resume is not None, restart_dead=opts.restart_dead,
                       secure=opts.secure), False

@@ -64,9 +64,19 @@ def combo_config(base: ColonyConfig, spec: dict, method: str, size: int) -> Colo
 
 
 def sweep(args: SweepOptions, console) -> int:
-    """Run (or resume) the sweep described by ``args`` into ``args.out``."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    """Run (or resume) the sweep described by ``args`` into ``args.out`` (on the Dask cluster of
+    ``args.scheduler`` if given: docs/cluster.md)."""
+    if args.scheduler:
+        from .cluster import connect
 
+        spec = sweep_spec(args)  # a bad argument before a connection attempt
+        with connect(args.scheduler) as client:
+            return _sweep(args, spec, console, client)
+    return _sweep(args, sweep_spec(args), console, None)
+
+
+def sweep_spec(args: SweepOptions) -> dict:
+    """The sweep's arguments as DIR/sweep.json holds them (ConfigError if they are bad)."""
     if args.density is not None and args.arena:
         raise ConfigError("give --density or --arena, not both")
     spec = {"task": args.task, "sizes": parse_sizes(args.sizes), "methods": parse_methods(args.method),
@@ -74,6 +84,17 @@ def sweep(args: SweepOptions, console) -> int:
             "transport": args.transport, "config": str(args.config) if args.config else None,
             "density": None if args.arena else (args.density if args.density is not None else 2 / 9),
             "arena": list(parse_arena(args.arena)) if args.arena else None}
+    return spec
+
+
+def _progress(console, quiet: bool):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("[bold]sweep[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), console=console, disable=quiet)
+
+
+def _sweep(args: SweepOptions, spec: dict, console, client) -> int:
     base = load(args.config) if args.config else ColonyConfig()
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -86,8 +107,11 @@ def sweep(args: SweepOptions, console) -> int:
     cells = [(m, n) for m in spec["methods"] for n in spec["sizes"]]
     total = len(cells) * spec["runs"]
     done = sum(len(finished_runs(out / m / f"n{n}", spec["runs"])) for m, n in cells)
-    progress = Progress(TextColumn("[bold]sweep[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=console, disable=args.quiet)
+    progress = _progress(console, args.quiet)
+    if client is not None:
+        cfgs = {(m, n): combo_config(base, spec, m, n) for m, n in cells}
+        return sweep_on_cluster(client, args.scheduler, out, {out / m / f"n{n}": c for (m, n), c in cfgs.items()},
+                                progress, total, done, console)
     with progress:
         bar = progress.add_task("", total=total, completed=done)
         for method, size in cells:
@@ -101,3 +125,33 @@ def sweep(args: SweepOptions, console) -> int:
                                                for m, n in cells))
     console.print(f"sweep complete in {out}; `pega report {out}` draws it")
     return 0
+
+
+def sweep_on_cluster(client, address: str, out: Path, cells: dict[Path, ColonyConfig], progress, total: int,
+                     done: int, console) -> int:
+    """Every unfinished run of every cell (directory -> configuration) at once on the cluster;
+    each cell merged in run order once all came back."""
+    import time
+
+    from .cluster import run_units, units_for
+    from .launcher import prepare, write_summary
+
+    units = [u for d, cfg in cells.items() for u in units_for(cfg, d, prepare(cfg, d, True, checkpoints=False))]
+    t0 = time.perf_counter()
+    failed: dict[Path, list[int]] = {}
+    with progress:
+        bar = progress.add_task(f"on {address}", total=total, completed=done)
+
+        def on_done(unit, runs) -> None:
+            progress.update(bar, advance=len(runs), description=f"{unit.cfg.brain.method} n={unit.cfg.run.robots}")
+
+        try:
+            failed = run_units(client, units, out, address, False, on_done)
+        finally:
+            for d, cfg in cells.items():
+                write_summary(cfg, d, t0, failed.get(d, []), scheduler=address)
+    bad = {d: f for d, f in failed.items() if f}
+    for d, f in bad.items():
+        console.print(f"[red]{d.parent.name} {d.name}: runs {f} failed[/]")
+    console.print(f"sweep complete in {out}; `pega report {out}` draws it")
+    return 1 if bad else 0

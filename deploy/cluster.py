@@ -1,0 +1,246 @@
+"""Runs on a Dask distributed cluster: ``--scheduler tcp://HOST:PORT`` (docs/cluster.md).
+
+A unit of work is one run (inproc) or one colony's unfinished runs (zenoh: the worker embeds
+its own router and starts the world and robot processes, as `pega run` does). A run is written
+into a fresh staging directory beside its target, ``runs/.NNN.<hex>.tmp``, and renamed to
+``runs/NNN`` once it is complete (``promote``), so a worker lost in the middle of a run leaves
+nothing where the merge reads: Dask gives the task of a lost worker to another worker, which
+does the run again from its start (runs are deterministic per seed), and a run done twice is
+kept once. The client merges each colony directory in run order, never in completion order, so
+the records equal a local run's whatever the number of workers.
+
+Results go to a filesystem every worker shares with the client: the client writes a marker
+(``.pega-cluster``, a fresh token) into the output directory and every task first checks it
+can read that token there; a worker that cannot refuses (``OutputNotShared``) instead of writing
+results nobody would find.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import socket
+import threading
+import time
+import tomllib
+from collections.abc import Callable
+from concurrent.futures import CancelledError
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from pega.schemas.atomic import fsync_dir, write_text_atomic
+from pega.schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
+from pega.services.records import run_dir
+
+from .cli_types import CommandFailed
+from .launcher import is_finished, prepare, write_summary
+
+MARKER = ".pega-cluster"
+#: Tests only: a directory; the first task to write a record there signals it (file ``held``,
+#: holding its PID) and then blocks until its worker is killed.
+HOLD_ENV = "PEGA_CLUSTER_TEST_HOLD"
+
+
+class OutputNotShared(ConfigError):
+    """A worker cannot see the output directory: its results would be lost."""
+
+
+class SchedulerLost(CommandFailed):
+    """The scheduler went away before every unit came back."""
+
+
+@dataclass(frozen=True)
+class Unit:
+    """Runs of one colony directory to do as one task."""
+
+    cfg: ColonyConfig
+    out: Path
+    runs: tuple[int, ...]
+
+    @property
+    def label(self) -> str:
+        runs = f"run {self.runs[0]}" if len(self.runs) == 1 else f"runs {self.runs[0]}-{self.runs[-1]}"
+        return f"{self.out.name} {runs}"
+
+
+def units_for(cfg: ColonyConfig, out: Path, todo: list[int]) -> list[Unit]:
+    """One unit per run (inproc), or one for all the colony's runs to do (zenoh)."""
+    if not todo:
+        return []
+    if cfg.run.transport == "inproc":
+        return [Unit(cfg, out, (r,)) for r in todo]
+    return [Unit(cfg, out, tuple(todo))]
+
+
+# --- on a worker ------------------------------------------------------------------------------
+
+
+def check_marker(marker: Path, token: str) -> None:
+    """OutputNotShared unless this host sees the client's marker (so the output directory too)."""
+    try:
+        seen = marker.read_text().strip()
+    except OSError:
+        seen = None
+    if seen != token:
+        raise OutputNotShared(f"worker {socket.gethostname()} (pid {os.getpid()}) cannot see the output "
+                              f"directory {marker.parent} as the client wrote it (no {MARKER} marker): "
+                              f"results must go to a filesystem shared by the client and every worker")
+
+
+def staging_dir(out: Path, run: int) -> Path:
+    """A fresh directory beside ``runs/NNN`` for one attempt at run ``run``."""
+    target = run_dir(out, run)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    return target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+
+
+def promote(stage: Path, target: Path, overwrite: bool) -> None:
+    """Rename the complete run directory ``stage`` to ``target``. A finished ``target`` (another
+    attempt of the same run came first) is kept unless ``overwrite``; an unfinished one is replaced."""
+    if target.exists() and not overwrite and is_finished(target):
+        shutil.rmtree(stage, ignore_errors=True)
+        return
+    old = target.with_name(f".{target.name}.{secrets.token_hex(4)}.old")
+    try:
+        os.rename(target, old)
+    except FileNotFoundError:
+        old = None
+    try:
+        os.rename(stage, target)
+    except OSError:  # another attempt renamed its copy into place meanwhile: keep that one
+        shutil.rmtree(stage, ignore_errors=True)
+    fsync_dir(target.parent)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _hold_hook() -> Callable | None:
+    where = os.environ.get(HOLD_ENV)
+    if not where:
+        return None
+
+    def hold(_record) -> None:
+        try:
+            os.close(os.open(Path(where) / "held.lock", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            return
+        write_text_atomic(Path(where) / "held", str(os.getpid()))
+        threading.Event().wait()  # until the test kills this worker
+
+    return hold
+
+
+def run_unit(cfg_toml: str, out: str, runs: tuple[int, ...], marker: str, token: str, overwrite: bool) -> list[int]:
+    """A task: do ``runs`` of the colony in ``out``, each staged then promoted, once ``marker``
+    holds ``token``; the runs that ended (their summary written). Idempotent: doing it again
+    gives the same directories."""
+    from pega.services.colony import run_into
+    from pega.services.inproc import InprocTransport
+
+    out_dir = Path(out)
+    check_marker(Path(marker), token)
+    cfg = from_dict(tomllib.loads(cfg_toml))
+    stages = {r: staging_dir(out_dir, r) for r in runs}
+    done = []
+    if cfg.run.transport == "inproc":
+        for r in runs:
+            run_into(cfg, r, InprocTransport(cfg, r), stages[r], "inproc", on_record=_hold_hook())
+            promote(stages[r], run_dir(out_dir, r), overwrite)
+            done.append(r)
+        return done
+    from .launcher import ZenohColony
+
+    colony = ZenohColony(cfg, out_dir, None, None, None)
+    colony.stage = stages
+    try:
+        for r in runs:
+            colony.start_run(r)
+            if colony.wait_run() == 0 and (stages[r] / "summary.json").exists():
+                promote(stages[r], run_dir(out_dir, r), overwrite)
+                done.append(r)
+    finally:
+        colony.close()
+    return done
+
+
+# --- on the client ----------------------------------------------------------------------------
+
+
+@contextmanager
+def connect(address: str, timeout_s: float = 5.0):
+    """A Dask client of the scheduler at ``address``; ConfigError (one line) if none answers."""
+    import logging
+
+    from distributed import Client
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    host, _, port = address.partition("://")[2].rpartition(":")
+    try:  # a refused connection at once, not after the client's retries for timeout_s
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ConfigError(f"cannot reach the Dask scheduler at {address}: {exc.strerror or exc}") from None
+    try:
+        client = Client(address, timeout=f"{timeout_s:g}s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        first = (str(exc).splitlines() or [type(exc).__name__])[0]
+        raise ConfigError(f"cannot reach the Dask scheduler at {address}: {first}") from None
+    try:
+        yield client
+    finally:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)  # a lost scheduler's reconnect noise
+        try:
+            client.close(timeout=2)
+        except Exception:  # noqa: BLE001 - closing a client whose scheduler is gone
+            pass
+
+
+def run_units(client, units: list[Unit], root: Path, address: str, overwrite: bool,
+              on_done: Callable[[Unit, list[int]], None]) -> dict[Path, list[int]]:
+    """Submit every unit (their directories under ``root``, where the marker goes), call
+    ``on_done`` as each comes back (any order); the failed runs of each colony directory.
+    OutputNotShared and task errors are raised; SchedulerLost if the scheduler went away."""
+    from distributed import KilledWorker, as_completed
+
+    token, marker = secrets.token_hex(8), root / MARKER
+    write_text_atomic(marker, token + "\n")
+    futures = {client.submit(run_unit, to_toml(u.cfg), str(u.out), u.runs, str(marker), token, overwrite,
+                             pure=False, key=f"pega-{token}-{k}"): u for k, u in enumerate(units)}
+    failed: dict[Path, list[int]] = {u.out: [] for u in units}
+    try:
+        for fut in as_completed(futures, loop=client.loop):
+            unit = futures[fut]
+            try:
+                done = fut.result()
+            except KilledWorker:  # lost with too many workers (distributed.scheduler.allowed-failures)
+                done = []
+            failed[unit.out] += [r for r in unit.runs if r not in done]
+            on_done(unit, done)
+    except (OSError, TimeoutError, CancelledError):
+        if client.status == "running" and all(f.status != "cancelled" for f in futures):
+            raise
+        raise SchedulerLost(f"lost the Dask scheduler at {address}; start it again and rerun the same "
+                            f"command: finished runs are kept, only the others run again") from None
+    finally:
+        marker.unlink(missing_ok=True)
+    return failed
+
+
+def launch_on(cfg: ColonyConfig, out: Path, client, address: str, view=None, resume: bool = False) -> dict:
+    """`launch` on the cluster of ``client`` (scheduler ``address``): the runs of ``cfg`` into
+    ``out``; the merged summary. With ``resume``, finished runs are kept; the others (and, without
+    it, all) run again from their start."""
+    todo = prepare(cfg, out, resume, checkpoints=False)
+    t0 = time.perf_counter()
+    failed: dict[Path, list[int]] = {}
+
+    def on_done(unit: Unit, done: list[int]) -> None:
+        if view is not None:
+            view.add_completed(cfg.run.robots * cfg.run.generations * len(done))
+
+    try:
+        failed = run_units(client, units_for(cfg, out, todo), out, address, not resume, on_done)
+    finally:
+        summary = write_summary(cfg, out, t0, failed.get(out, []), scheduler=address)
+    return summary
