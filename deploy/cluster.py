@@ -38,6 +38,7 @@ from .cli_types import CommandFailed
 from .launcher import is_finished, prepare, write_summary
 
 MARKER = ".pega-cluster"
+LOG = "logs/cluster.log"  # of a colony directory: one line per attempt at a run, and its outcome
 #: Tests only: a directory; the first task to write a record there signals it (file ``held``,
 #: holding its PID) and then blocks until its worker is killed.
 HOLD_ENV = "PEGA_CLUSTER_TEST_HOLD"
@@ -96,12 +97,13 @@ def staging_dir(out: Path, run: int) -> Path:
     return target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
 
 
-def promote(stage: Path, target: Path, overwrite: bool) -> None:
-    """Rename the complete run directory ``stage`` to ``target``. A finished ``target`` (another
-    attempt of the same run came first) is kept unless ``overwrite``; an unfinished one is replaced."""
+def promote(stage: Path, target: Path, overwrite: bool) -> str:
+    """Rename the complete run directory ``stage`` to ``target`` (what happened, for the log). A
+    finished ``target`` (another attempt of the same run came first) is kept unless ``overwrite``;
+    an unfinished one is replaced."""
     if target.exists() and not overwrite and is_finished(target):
         shutil.rmtree(stage, ignore_errors=True)
-        return
+        return "done; an earlier attempt's copy is kept"
     old = target.with_name(f".{target.name}.{secrets.token_hex(4)}.old")
     try:
         os.rename(target, old)
@@ -111,9 +113,28 @@ def promote(stage: Path, target: Path, overwrite: bool) -> None:
         os.rename(stage, target)
     except OSError:  # another attempt renamed its copy into place meanwhile: keep that one
         shutil.rmtree(stage, ignore_errors=True)
+        return "done; another attempt's copy is kept"
     fsync_dir(target.parent)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+    return f"done, renamed to {target.name}"
+
+
+def clear_stale(out: Path) -> None:
+    """Remove the staging directories that lost attempts left beside runs now finished."""
+    for d in [*run_dir(out, 0).parent.glob(".*.tmp"), *run_dir(out, 0).parent.glob(".*.old")]:
+        run = d.name.split(".")[1]
+        if run.isdigit() and is_finished(run_dir(out, int(run))):
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def log(out: Path, run: int, what: str) -> None:
+    """Append ``what`` happened to run ``run`` on this worker to the colony's cluster log."""
+    path = Path(out) / LOG
+    path.parent.mkdir(parents=True, exist_ok=True)
+    line = f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {socket.gethostname()} pid {os.getpid()} run {run}: {what}\n"
+    with open(path, "a") as f:  # one write of one short line (O_APPEND): lines of workers do not mix
+        f.write(line)
 
 
 def _hold_hook() -> Callable | None:
@@ -146,8 +167,9 @@ def run_unit(cfg_toml: str, out: str, runs: tuple[int, ...], marker: str, token:
     done = []
     if cfg.run.transport == "inproc":
         for r in runs:
+            log(out_dir, r, f"start in {stages[r].name}")
             run_into(cfg, r, InprocTransport(cfg, r), stages[r], "inproc", on_record=_hold_hook())
-            promote(stages[r], run_dir(out_dir, r), overwrite)
+            log(out_dir, r, promote(stages[r], run_dir(out_dir, r), overwrite))
             done.append(r)
         return done
     from .launcher import ZenohColony
@@ -156,16 +178,27 @@ def run_unit(cfg_toml: str, out: str, runs: tuple[int, ...], marker: str, token:
     colony.stage = stages
     try:
         for r in runs:
+            log(out_dir, r, f"start in {stages[r].name}")
             colony.start_run(r)
             if colony.wait_run() == 0 and (stages[r] / "summary.json").exists():
-                promote(stages[r], run_dir(out_dir, r), overwrite)
+                log(out_dir, r, promote(stages[r], run_dir(out_dir, r), overwrite))
                 done.append(r)
+            else:
+                log(out_dir, r, "failed (see its world log)")
     finally:
         colony.close()
     return done
 
 
 # --- on the client ----------------------------------------------------------------------------
+
+
+def _log_level(level: int) -> None:
+    """Set the level of distributed's loggers (each may have its own from dask's configuration)."""
+    import logging
+
+    for name in ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]:
+        logging.getLogger(name).setLevel(level)
 
 
 @contextmanager
@@ -175,7 +208,7 @@ def connect(address: str, timeout_s: float = 5.0):
 
     from distributed import Client
 
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    _log_level(logging.ERROR)
     host, _, port = address.partition("://")[2].rpartition(":")
     try:  # a refused connection at once, not after the client's retries for timeout_s
         socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
@@ -189,7 +222,7 @@ def connect(address: str, timeout_s: float = 5.0):
     try:
         yield client
     finally:
-        logging.getLogger("distributed").setLevel(logging.CRITICAL)  # a lost scheduler's reconnect noise
+        _log_level(logging.CRITICAL + 1)  # a lost scheduler's reconnect tracebacks: SchedulerLost says it
         try:
             client.close(timeout=2)
         except Exception:  # noqa: BLE001 - closing a client whose scheduler is gone
@@ -224,6 +257,8 @@ def run_units(client, units: list[Unit], root: Path, address: str, overwrite: bo
                             f"command: finished runs are kept, only the others run again") from None
     finally:
         marker.unlink(missing_ok=True)
+    for out in failed:
+        clear_stale(out)
     return failed
 
 
