@@ -104,6 +104,13 @@ def promote(stage: Path, target: Path, overwrite: bool) -> str:
     if target.exists() and not overwrite and is_finished(target):
         shutil.rmtree(stage, ignore_errors=True)
         return "done; an earlier attempt's copy is kept"
+    for path in sorted(stage.rglob("*"), reverse=True):  # durable before it is visible
+        fd = os.open(path, os.O_RDONLY | (os.O_DIRECTORY if path.is_dir() else 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    fsync_dir(stage)
     old = target.with_name(f".{target.name}.{secrets.token_hex(4)}.old")
     try:
         os.rename(target, old)

@@ -53,8 +53,8 @@ def reproduce(args: ReproduceOptions, console) -> int:
                                                transport=args.transport, colony=f"reproduce-{name}")
         t0 = time.perf_counter()
         # Each experiment directory is resumable: its finished runs are kept, the rest redone.
-        launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler, resume=out if (out / "config.toml").exists()
-                               and not args.force else None)
+        launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler,
+                               resume=out if (out / "config.toml").exists() and not args.force else None)
         summary, interrupted = run_with_progress(cfg, out, launch, console)
         if interrupted:
             console.print(f"[yellow]interrupted[/] during {name}; run again to resume")
@@ -62,6 +62,8 @@ def reproduce(args: ReproduceOptions, console) -> int:
         write_report(out, title=name)
         times[name] = {"wall_s": round(time.perf_counter() - t0, 1), "transport": args.transport,
                        "jobs": args.jobs, "runs": cfg.run.runs, "generations": cfg.run.generations}
+        if args.scheduler:
+            times[name]["scheduler"] = args.scheduler
         write_json_atomic(times_path, times)
         console.print(f"{name}: {times[name]['wall_s']} s")
     total = round(time.perf_counter() - t_all, 1)
