@@ -181,8 +181,10 @@ def test_a_worker_killed_mid_run_loses_and_doubles_nothing(cluster, tmp_path, lo
                                "--scheduler", cluster.address], stderr=subprocess.PIPE, text=True)
     try:
         pid = held_pid(hold)  # that worker is in the middle of a run: one record written, staged
-        staged = [p for p in out.glob("*/n*/runs/.*.tmp") if (p / "generations.jsonl").stat().st_size > 0]
-        assert len(staged) == 1, staged
+        [staged] = [log.parent.parent / "runs" / line.rpartition(" ")[2]
+                    for log in out.glob("*/n*/logs/cluster.log") for line in log.read_text().splitlines()
+                    if f" pid {pid} " in line and ": start in " in line]
+        assert (staged / "generations.jsonl").read_text().count("\n") >= 1
         [victim] = [w for w in cluster.workers if w.pid == pid]
         cluster.kill(victim)
         _, err = client.communicate(timeout=120)
