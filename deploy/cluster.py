@@ -208,6 +208,16 @@ def _log_level(level: int) -> None:
         logging.getLogger(name).setLevel(level)
 
 
+def _answers(address: str, timeout_s: float = 5.0) -> str | None:
+    """None if something listens at the scheduler ``address``, else why not."""
+    host, _, port = address.partition("://")[2].rpartition(":")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        return str(exc.strerror or exc)
+    return None
+
+
 @contextmanager
 def connect(address: str, timeout_s: float = 5.0):
     """A Dask client of the scheduler at ``address``; ConfigError (one line) if none answers."""
@@ -215,12 +225,11 @@ def connect(address: str, timeout_s: float = 5.0):
 
     from distributed import Client
 
-    _log_level(logging.ERROR)
-    host, _, port = address.partition("://")[2].rpartition(":")
-    try:  # a refused connection at once, not after the client's retries for timeout_s
-        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
-    except OSError as exc:
-        raise ConfigError(f"cannot reach the Dask scheduler at {address}: {exc.strerror or exc}") from None
+    # distributed logs a lost scheduler's reconnect attempts with tracebacks; run_units says it in one line
+    _log_level(logging.CRITICAL + 1)
+    why = _answers(address, timeout_s)  # a refused connection at once, not after the client's retries
+    if why:
+        raise ConfigError(f"cannot reach the Dask scheduler at {address}: {why}")
     try:
         client = Client(address, timeout=f"{timeout_s:g}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
@@ -229,7 +238,6 @@ def connect(address: str, timeout_s: float = 5.0):
     try:
         yield client
     finally:
-        _log_level(logging.CRITICAL + 1)  # a lost scheduler's reconnect tracebacks: SchedulerLost says it
         try:
             client.close(timeout=2)
         except Exception:  # noqa: BLE001 - closing a client whose scheduler is gone
@@ -242,6 +250,7 @@ def run_units(client, units: list[Unit], root: Path, address: str, overwrite: bo
     ``on_done`` as each comes back (any order); the failed runs of each colony directory.
     OutputNotShared and task errors are raised; SchedulerLost if the scheduler went away."""
     from distributed import KilledWorker, as_completed
+    from distributed.comm import CommClosedError
 
     token, marker = secrets.token_hex(8), root / MARKER
     write_text_atomic(marker, token + "\n")
@@ -257,8 +266,10 @@ def run_units(client, units: list[Unit], root: Path, address: str, overwrite: bo
                 done = []
             failed[unit.out] += [r for r in unit.runs if r not in done]
             on_done(unit, done)
-    except (OSError, TimeoutError, CancelledError):
-        if client.status == "running" and all(f.status != "cancelled" for f in futures):
+    except (OSError, TimeoutError, CancelledError) as exc:
+        # a task's own OSError comes back as itself; a broken link to the scheduler as CommClosedError
+        if not (isinstance(exc, (CommClosedError, CancelledError)) or client.status != "running"
+                or any(f.status == "cancelled" for f in futures) or _answers(address)):
             raise
         raise SchedulerLost(f"lost the Dask scheduler at {address}; start it again and rerun the same "
                             f"command: finished runs are kept, only the others run again") from None
