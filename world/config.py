@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pega.core.fields import (Annotated, Count, Meta, Degrees, Fraction, HalfDegrees, Literal, Metres, Positive, PositiveCount,
-                              Seconds, check)
+from pega.core.fields import (Annotated, Count, Fraction, HalfDegrees, Literal, Meta, Metres, Positive,
+                              PositiveCount, Seconds, check)
 
 ARENAS = ("random", "open", "cluttered")
 #: A direction off the robot's heading, 0-180 degrees either side.
