@@ -169,3 +169,21 @@ def test_resume_refuses_options_that_change_the_configuration(tmp_path):
     launch(fast_config(robots=2, generations=1, seed=3, transport="inproc"), tmp_path)
     assert main(["run", "--resume", str(tmp_path), "--robots", "4"]) == 2
     assert main(["run", "--resume", str(tmp_path / "nothing")]) == 2
+
+
+def test_restore_resolves_only_the_classes_a_world_is_made_of(tmp_path):
+    """Behind the HMAC, World.restore's unpickler refuses any other global: a forged pickle that
+    would run a command (or build a foreign object) is refused and never executed."""
+    import os
+    import pickle
+
+    marker = tmp_path / "ran"
+
+    class Evil:
+        def __reduce__(self):
+            return (os.system, (f"touch {marker}",))
+
+    for forged in (pickle.dumps(Evil()), pickle.dumps(tmp_path)):
+        with pytest.raises(ValueError, match="may not name"):
+            World.restore(forged)
+    assert not marker.exists()
