@@ -45,7 +45,7 @@ import msgpack  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from pega.deploy.launcher import colony_pids  # noqa: E402
+from pega.deploy.processes import colony_pids  # noqa: E402
 from pega.services import bus, keys  # noqa: E402
 from pega.schemas.rundir import read_records
 from pega.services.records import run_dir  # noqa: E402

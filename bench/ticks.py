@@ -42,7 +42,8 @@ import zenoh
 from rich.console import Console
 from rich.table import Table
 
-from pega.deploy.launcher import launch, spawn, stop_all
+from pega.deploy.launcher import launch
+from pega.deploy.processes import spawn, stop_all
 from pega.core.interface import Action, Command, Phase, Quadrant, Sense
 from pega.services import bus, keys, wire
 from pega.schemas.config import ColonyConfig

@@ -75,7 +75,7 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
     from pega.services import bus
     from pega.schemas.config import from_dict
 
-    from .launcher import spawn, stop_all
+    from .processes import spawn, stop_all
 
     import tomllib
 

@@ -37,7 +37,7 @@ def _start_view(cfg: ColonyConfig, out: Path, opts: LaunchOptions) -> tuple[subp
     """--view: open `pega view` on the colony about to start; (viewer, router endpoint to listen on)."""
     from pega.services.bus import free_endpoint
 
-    from .launcher import spawn
+    from .processes import spawn
 
     if cfg.run.transport != "zenoh":
         raise ConfigError("--view needs --transport zenoh (the view attaches over the bus)")
@@ -80,7 +80,8 @@ def run_with_progress(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console
 
 
 def _run(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console, view, remote, client) -> tuple[dict, bool]:
-    from .launcher import launch, stop_all
+    from .launcher import launch
+    from .processes import stop_all
 
     live = None if opts.quiet else view.live(console)
     viewer = None

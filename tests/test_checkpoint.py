@@ -18,7 +18,8 @@ import sys
 import numpy as np
 import pytest
 
-from pega.deploy.launcher import REPO, launch
+from pega.deploy.launcher import launch
+from pega.deploy.processes import REPO
 from pega.core.interface import Action, Command
 from pega.core.tasks import get_task
 from pega.services import bus

@@ -20,7 +20,8 @@ import msgpack
 import msgspec
 import pytest
 
-from pega.deploy.launcher import REPO, robot_state_path
+from pega.deploy.launcher import robot_state_path
+from pega.deploy.processes import REPO
 from pega.core import state
 from pega.core.brain import Brain
 from pega.core.interface import Sense

@@ -15,7 +15,7 @@ import subprocess
 import pytest
 import zenoh
 
-from pega.deploy.launcher import spawn
+from pega.deploy.processes import spawn
 from pega.core.interface import Command, GenerationRecord, Sense
 from pega.core.tasks import get_task
 from pega.services import keys, wire

@@ -121,3 +121,42 @@ def wall_rects(w: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                       [-wr, w + wr, h - wr, h + wr], [-wr, wr, -wr, h + wr]], dtype=float)
     seg = np.array([[0, 0, w, 0], [w, 0, w, h], [w, h, 0, h], [0, h, 0, 0]], dtype=float)
     return inner, outer, seg
+
+
+def robots_on_segments(g: Neighbours, a: np.ndarray, b: np.ndarray, Dx: np.ndarray, Dy: np.ndarray,
+                       len2: np.ndarray, r: float, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each segment from robot a[k] along (Dx, Dy)[k] (squared length len2[k]) to robot b[k]:
+    (another robot's circle surely crosses it, one is within ``eps`` of touching it)."""
+    n = len(a)
+    hit, near = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    own, pos = expand(g.indptr, a)
+    keep = g.dst[pos] != b[own]
+    own, pos = own[keep], pos[keep]
+    if len(own):
+        wx, wy = g.dx[pos], g.dy[pos]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.clip((wx * Dx[own] + wy * Dy[own]) / len2[own], 0.0, 1.0)
+        d2 = (wx - t * Dx[own]) ** 2 + (wy - t * Dy[own]) ** 2
+        y = d2 < max(r - eps, 0.0) ** 2
+        u = (d2 <= (r + eps) ** 2) & ~y
+        hit = np.bincount(own[y], minlength=n) > 0
+        near = np.bincount(own[u], minlength=n) > 0
+    return hit, near
+
+
+def boxes_on_segments(g: Neighbours, boxes: np.ndarray, a: np.ndarray, Dx: np.ndarray, Dy: np.ndarray,
+                      eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each segment from robot a[k] along (Dx, Dy)[k]: (a box near a[k] surely crosses it, one
+    is within ``eps`` of it). ``boxes`` rows are (cx, cy, half side)."""
+    n = len(a)
+    hit, near = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    own, pos = expand(g.box_indptr, a)
+    if len(own):
+        bb = boxes[g.box_id[pos]]
+        x0, x1, y0, y1 = bb[:, 0] - bb[:, 2], bb[:, 0] + bb[:, 2], bb[:, 1] - bb[:, 2], bb[:, 1] + bb[:, 2]
+        px, py, ux, uy = g.P[a[own], 0], g.P[a[own], 1], Dx[own], Dy[own]
+        y = segment_hits_rect(px, py, ux, uy, 1.0, x0 + eps, x1 - eps, y0 + eps, y1 - eps)
+        u = segment_hits_rect(px, py, ux, uy, 1.0, x0 - eps, x1 + eps, y0 - eps, y1 + eps) & ~y
+        hit = np.bincount(own[y], minlength=n) > 0
+        near = np.bincount(own[u], minlength=n) > 0
+    return hit, near

@@ -43,7 +43,8 @@ from scipy.spatial import cKDTree
 from pega.core.interface import Action, Quadrant
 
 from .arena import Box
-from .geometry import WALL_R, Neighbours, expand, neighbours, segment_hits_rect, wall_rects, wrap_np
+from .geometry import (WALL_R, Neighbours, boxes_on_segments, neighbours, robots_on_segments,
+                       segment_hits_rect, wall_rects, wrap_np)
 from .sensors_scalar import ScalarSensors
 
 EPS = 1e-9  # decisions nearer than this to their threshold go to the scalar definition
@@ -237,29 +238,10 @@ class VectorSensors:
         len2 = Dx * Dx + Dy * Dy
         blocked = np.zeros(npairs, dtype=bool)
         amb = len2 == 0.0
-        # other robots: distance from their centre to the segment
-        own, pos = expand(g.indptr, a)
-        keep = g.dst[pos] != b[own]
-        own, pos = own[keep], pos[keep]
-        if len(own):
-            wx, wy = g.dx[pos], g.dy[pos]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = np.clip((wx * Dx[own] + wy * Dy[own]) / len2[own], 0.0, 1.0)
-            d2 = (wx - t * Dx[own]) ** 2 + (wy - t * Dy[own]) ** 2
-            y = d2 < max(r - EPS, 0.0) ** 2
-            u = (d2 <= (r + EPS) ** 2) & ~y
-            blocked |= np.bincount(own[y], minlength=npairs) > 0
-            amb |= np.bincount(own[u], minlength=npairs) > 0
-        # boxes near a
-        own, pos = expand(g.box_indptr, a)
-        if len(own):
-            bb = self._boxes[g.box_id[pos]]
-            x0, x1, y0, y1 = bb[:, 0] - bb[:, 2], bb[:, 0] + bb[:, 2], bb[:, 1] - bb[:, 2], bb[:, 1] + bb[:, 2]
-            px, py, ux, uy = ax[own], ay[own], Dx[own], Dy[own]
-            y = segment_hits_rect(px, py, ux, uy, 1.0, x0 + EPS, x1 - EPS, y0 + EPS, y1 - EPS)
-            u = segment_hits_rect(px, py, ux, uy, 1.0, x0 - EPS, x1 + EPS, y0 - EPS, y1 + EPS) & ~y
-            blocked |= np.bincount(own[y], minlength=npairs) > 0
-            amb |= np.bincount(own[u], minlength=npairs) > 0
+        for hit, near in (robots_on_segments(g, a, b, Dx, Dy, len2, r, EPS),
+                          boxes_on_segments(g, self._boxes, a, Dx, Dy, EPS)):
+            blocked |= hit
+            amb |= near
         # walls: only a centre within the walls' radius of the boundary could see one
         lo = WALL_R + EPS
         w, h = self.cfg.arena_w, self.cfg.arena_h
