@@ -112,7 +112,7 @@ def sweep(sizes=(1, 2, 4), methods=("pega", "random"), runs: int = 10, generatio
     from rich.console import Console
 
     from pega.analysis.export import export_frame
-    from pega.deploy.cli_types import SweepOptions, nonneg_int, positive_float, positive_int
+    from pega.deploy.cli_types import SweepOptions, nonneg_int, positive_float, positive_int, scheduler_address
     from pega.deploy.sweep import sweep as run_sweep
 
     text = (lambda v: v if isinstance(v, str) else ",".join(map(str, v)))
@@ -124,8 +124,7 @@ def sweep(sizes=(1, 2, 4), methods=("pega", "random"), runs: int = 10, generatio
                    jobs=_checked("jobs", jobs, positive_int), quiet=quiet)
     if transport not in ("zenoh", "inproc"):
         raise ValueError(f"transport: invalid choice {transport!r} (choose from zenoh, inproc)")
-    if "scheduler" in {f.name for f in fields(SweepOptions)}:
-        options["scheduler"] = scheduler
+    options["scheduler"] = _checked("scheduler", scheduler, scheduler_address)
     run_sweep(SweepOptions(**options), Console(stderr=True, quiet=quiet))
     return export_frame(out)
 

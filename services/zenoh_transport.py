@@ -168,8 +168,7 @@ class ZenohTransport:
             self.tick = tick
             self.replies = {}
             self.waiting = {rid for rid in senses if rid in self.alive}
-            targets = set(self.waiting)
-            self.targets = set(targets)
+            self.targets = targets = set(self.waiting)  # only ever replaced, never changed in place
         for rid in sorted(targets):
             self.pubs[rid].put(wire.encode_sense(senses[rid], checkpoint))
         deadline = time.monotonic() + self.act_timeout_s
