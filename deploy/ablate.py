@@ -120,7 +120,8 @@ def ablate(opts: AblateOptions, console) -> int:
     from pega.analysis import ablation
     from pega.analysis.report import write_report
 
-    from .launcher import finished_runs, launch
+    from .cells import Cell, run_cells
+    from .launcher import finished_runs
 
     cells = cell_configs(opts)
     out = opts.out
@@ -135,21 +136,25 @@ def ablate(opts: AblateOptions, console) -> int:
     progress = Progress(TextColumn("[bold]ablate[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
                         TimeElapsedColumn(), console=console, disable=opts.quiet)
     failed = []
+
+    def cell_done(cell: Cell, summary: dict, _wall: float) -> None:
+        if summary.get("failed_runs"):
+            failed.append(cell.label)
+        write_report(cell.out, title=cell.label)
+        progress.update(bar, completed=sum(len(finished_runs(dirs[k], c.run.runs)) for k, c in cells.items()))
+
+    todo = []
+    for key, cfg in cells.items():
+        label = f"{key[0]}: {key[1]}"
+        if _cell_done(cfg, dirs[key]):
+            console.print(f"{label}: already done in {dirs[key]}")
+        else:
+            todo.append(Cell(label, cfg, dirs[key]))
     try:
         with progress:
-            bar = progress.add_task("", total=total)
-            for key, cfg in cells.items():
-                d = dirs[key]
-                label = f"{key[0]} {key[1]}"
-                if _cell_done(cfg, d):
-                    console.print(f"{label}: already done in {d}")
-                else:
-                    progress.update(bar, description=label)
-                    summary = launch(cfg, d, jobs=opts.jobs, resume=True)
-                    if summary.get("failed_runs"):
-                        failed.append(label)
-                    write_report(d, title=f"{key[0]}: {key[1]}")
-                progress.update(bar, completed=sum(len(finished_runs(dirs[k], c.run.runs)) for k, c in cells.items()))
+            bar = progress.add_task(f"{len(todo)} cells", total=total,
+                                    completed=sum(len(finished_runs(dirs[k], c.run.runs)) for k, c in cells.items()))
+            run_cells(todo, opts.jobs, on_done=cell_done, on_run=lambda: progress.advance(bar))
     except KeyboardInterrupt:
         console.print(f"[yellow]interrupted[/]: finished runs are kept in {out}; run the same command again to continue")
         return 0

@@ -9,6 +9,7 @@ from pathlib import Path
 from pega.schemas.atomic import write_json_atomic, write_text_atomic
 from pega.schemas.config import ColonyConfig, ConfigError, load
 
+from .cells import Cell, pooled, run_cells
 from .cli_types import LaunchOptions, ReproduceOptions
 
 EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
@@ -44,32 +45,68 @@ def reproduce(args: ReproduceOptions, console) -> int:
     times_path = args.out / "reproduce.json"
     times = json.loads(times_path.read_text()) if times_path.exists() else {}
     t_all = time.perf_counter()
+    todo = []
     for name in names:
         out = args.out / name
         if (out / "report" / "summary.json").exists() and not args.force:
             console.print(f"{name}: already done in {out} (--force to redo)")
             continue
-        cfg = experiment_config(name).with_run(runs=args.runs, generations=args.generations,
-                                               transport=args.transport, colony=f"reproduce-{name}")
-        t0 = time.perf_counter()
-        # Each experiment directory is resumable: its finished runs are kept, the rest redone.
-        launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler,
-                               resume=out if (out / "config.toml").exists() and not args.force else None)
-        summary, interrupted = run_with_progress(cfg, out, launch, console)
-        if interrupted:
-            console.print(f"[yellow]interrupted[/] during {name}; run again to resume")
-            return 0
+        todo.append(name)
+
+    def done(name: str, out: Path, cfg: ColonyConfig, wall_s: float) -> None:
         write_report(out, title=name)
-        times[name] = {"wall_s": round(time.perf_counter() - t0, 1), "transport": args.transport,
+        times[name] = {"wall_s": round(wall_s, 1), "transport": args.transport,
                        "jobs": args.jobs, "runs": cfg.run.runs, "generations": cfg.run.generations}
         if args.scheduler:
             times[name]["scheduler"] = args.scheduler
         write_json_atomic(times_path, times)
         console.print(f"{name}: {times[name]['wall_s']} s")
+
+    cells = [Cell(name, experiment_config(name).with_run(runs=args.runs, generations=args.generations,
+                                                         transport=args.transport, colony=f"reproduce-{name}"),
+                  args.out / name, resume=(args.out / name / "config.toml").exists() and not args.force)
+             for name in todo]
+    if not args.scheduler and pooled(cells, args.jobs):
+        if not _reproduce_pooled(cells, args, console, done):
+            return 0
+    else:
+        for c in cells:
+            t0 = time.perf_counter()
+            # Each experiment directory is resumable: its finished runs are kept, the rest redone.
+            launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler,
+                                   resume=c.out if c.resume else None)
+            summary, interrupted = run_with_progress(c.cfg, c.out, launch, console)
+            if interrupted:
+                console.print(f"[yellow]interrupted[/] during {c.label}; run again to resume")
+                return 0
+            done(c.label, c.out, c.cfg, time.perf_counter() - t0)
     total = round(time.perf_counter() - t_all, 1)
     write_overview(args.out, names, times)
     console.print(f"reproduce: {total} s this time; overview in {args.out / 'README.md'}")
     return 0
+
+
+def _reproduce_pooled(cells: list[Cell], args: ReproduceOptions, console, done) -> bool:
+    """Every experiment's runs on one pool of ``args.jobs`` processes (deploy/cells.py), with a
+    progress bar over all runs; False if the user interrupted (finished runs are kept)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .launcher import finished_runs
+
+    total = sum(c.cfg.run.runs for c in cells)
+    progress = Progress(TextColumn("[bold]reproduce[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TimeElapsedColumn(), console=console, disable=args.quiet)
+    try:
+        with progress:
+            bar = progress.add_task(f"{len(cells)} experiments, {args.jobs} jobs", total=total,
+                                    completed=sum(len(finished_runs(c.out, c.cfg.run.runs)) for c in cells
+                                                  if c.resume))
+            run_cells(cells, args.jobs, on_done=lambda c, _s, wall: done(c.label, c.out, c.cfg, wall),
+                      on_run=lambda: progress.advance(bar))
+    except KeyboardInterrupt:
+        console.print(f"[yellow]interrupted[/]: finished runs are kept in {args.out}; run again to resume")
+        return False
+    return True
 
 
 def _p(x) -> str:

@@ -17,8 +17,9 @@ from pega.core.baselines import METHODS
 from pega.schemas.atomic import write_json_atomic
 from pega.schemas.config import ColonyConfig, ConfigError, load
 
+from .cells import Cell, run_cells
 from .cli_types import SweepOptions
-from .launcher import finished_runs, launch
+from .launcher import finished_runs
 
 
 def parse_sizes(text: str) -> list[int]:
@@ -112,17 +113,16 @@ def _sweep(args: SweepOptions, spec: dict, console, client) -> int:
         cfgs = {(m, n): combo_config(base, spec, m, n) for m, n in cells}
         return sweep_on_cluster(client, args.scheduler, out, {out / m / f"n{n}": c for (m, n), c in cfgs.items()},
                                 progress, total, done, console)
+
+    def cell_done(cell: Cell, summary: dict, _wall: float) -> None:
+        if summary.get("failed_runs"):
+            console.print(f"[red]{cell.label}: runs {summary['failed_runs']} failed[/]")
+        progress.update(bar, completed=sum(len(finished_runs(out / m / f"n{n}", spec["runs"])) for m, n in cells))
+
+    cell_list = [Cell(f"{m} n={n}", combo_config(base, spec, m, n), out / m / f"n{n}") for m, n in cells]
     with progress:
-        bar = progress.add_task("", total=total, completed=done)
-        for method, size in cells:
-            cfg = combo_config(base, spec, method, size)
-            progress.update(bar, description=f"{method} n={size}")
-            d = out / method / f"n{size}"
-            summary = launch(cfg, d, jobs=args.jobs, resume=True)
-            if summary.get("failed_runs"):
-                console.print(f"[red]{method} n={size}: runs {summary['failed_runs']} failed[/]")
-            progress.update(bar, completed=sum(len(finished_runs(out / m / f"n{n}", spec["runs"]))
-                                               for m, n in cells))
+        bar = progress.add_task(f"{len(cells)} cells", total=total, completed=done)
+        run_cells(cell_list, args.jobs, on_done=cell_done, on_run=lambda: progress.advance(bar))
     console.print(f"sweep complete in {out}; `pega report {out}` draws it")
     return 0
 
