@@ -293,3 +293,45 @@ globals().update(_fast_copies(_ir_link_tests))
 def _force_fast_path_for_copied_tests(request, monkeypatch):
     if request.node.originalname.endswith("__fast") or "__fast" in request.node.name:
         monkeypatch.setattr(sim, "SCALAR_MAX", 0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_scalar_ir_quick_test_decides_as_casting_every_ray(seed):
+    """ScalarSensors.ir skips the rays that cannot trigger (no box or robot near, trigger length
+    inside the walls); it must read what casting every ray reads (``boxes`` None), with and
+    without jittered thresholds, on random poses and on poses exactly at a wall's threshold."""
+    import pymunk
+
+    from pega.world.geometry import WALL_R
+
+    cfg = WorldConfig(obstacles=3)
+    w = World(cfg, 6, np.random.default_rng(seed))
+    rng = np.random.default_rng(seed + 7)
+    sc = w.scalar
+    every_ray = sim.ScalarSensors(cfg, w.space, w.bodies, w.shapes, w.commands, w.alive, w.light)
+    assert every_ray.boxes is None and sc.boxes is not None
+    casts = []
+    real = pymunk.Space.segment_query_first
+    skipped = 0
+    r, thr = cfg.robot_radius, cfg.ir_threshold
+    rel = math.radians(cfg.ir_angle_deg + cfg.ir_cone_deg)
+    for trial in range(300):
+        for i in range(6):
+            place(w, i, *rng.uniform(0.0, cfg.arena_w, 2), float(rng.uniform(-10, 10)))
+        if trial % 3 == 0:  # robot 0 with a ray's trigger point exactly on the left wall's surface
+            place(w, 0, WALL_R + r + thr, float(rng.uniform(0.5, 2.5)), math.pi - rel)
+        jitter = trial % 2 == 1
+        thrs = np.clip(thr + 0.03 * rng.standard_normal((6, 2)), 0.0, cfg.ir_range) if jitter else None
+        sc.ir_thr = every_ray.ir_thr = thrs
+        for i in range(6):
+            casts.clear()
+            pymunk.Space.segment_query_first = lambda self, *a: (casts.append(1), real(self, *a))[1]
+            try:
+                quick = sc.ir(i)
+                n_quick = len(casts)
+                full = every_ray.ir(i)
+            finally:
+                pymunk.Space.segment_query_first = real
+            assert quick == full, (trial, i, w.pose(i), quick, full)
+            skipped += len(casts) - 2 * n_quick
+    assert skipped > 0, "the quick test never skipped a ray"

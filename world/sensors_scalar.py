@@ -20,7 +20,7 @@ import pymunk
 from pega.core.interface import Command, Quadrant
 
 from .config import WorldConfig
-from .geometry import SEEN_BY_IR, wrap
+from .geometry import PAD, SEEN_BY_IR, WALL_R, wrap
 
 
 class ScalarSensors:
@@ -29,12 +29,17 @@ class ScalarSensors:
     #: This loop's (left, right) IR threshold of every robot, (n, 2) by id, when the world's IR
     #: range jitter is on (world.noise.ir_thresholds; the world sets it); None: cfg.ir_threshold.
     ir_thr = None
+    #: The box obstacles as (x, y, half) for ``ir``'s quick test; None (a world checkpointed
+    #: before it existed): no quick test, every ray is cast.
+    boxes = None
 
     def __init__(self, cfg: WorldConfig, space: pymunk.Space, bodies: list[pymunk.Body],
                  shapes: list[pymunk.Circle], commands: dict[int, Command], alive: set[int],
-                 light: tuple[float, float]):
+                 light: tuple[float, float], boxes: list[tuple[float, float, float]] | None = None):
         self.cfg, self.space, self.bodies, self.shapes = cfg, space, bodies, shapes
         self.commands, self.alive, self.light = commands, alive, light
+        if boxes is not None:
+            self.boxes = [(float(x), float(y), float(h)) for x, y, h in boxes]
         a, c = math.radians(cfg.ir_angle_deg), math.radians(cfg.ir_cone_deg)
         self.ir_rays = ((a - c, a, a + c), (-a + c, -a, -a - c))  # relative angles, left / right
         self._ir_filters = [pymunk.ShapeFilter(group=i + 1, mask=SEEN_BY_IR) for i in range(len(bodies))]
@@ -47,26 +52,62 @@ class ScalarSensors:
     def bearing(self, i: int, x: float, y: float) -> float:
         """Angle of point (x, y) seen from robot i, relative to its heading (+ = left)."""
         b = self.bodies[i]
-        return wrap(math.atan2(y - b.position.y, x - b.position.x) - b.angle)
+        p = b.position  # read once: each access crosses into pymunk
+        return wrap(math.atan2(y - p.y, x - p.x) - b.angle)
 
-    def ir_side(self, i: int, side: int) -> bool:
+    def ir_side(self, i: int, side: int, walls_only: bool = False) -> bool:
         """One IR sensor (0 = left, 1 = right): any of its three rays meets something nearer
-        than the threshold from the robot's surface (the lamp is not seen)."""
+        than the threshold from the robot's surface (the lamp is not seen).
+
+        ``walls_only`` (``ir`` found no box and no other robot within reach): a ray whose
+        trigger length lies inside the arena's walls cannot trigger, so it is not cast; the
+        others are cast as always, so the decision is the same."""
         cfg, b = self.cfg, self.bodies[i]
         thr = cfg.ir_threshold if self.ir_thr is None else float(self.ir_thr[i, side])
         reach = cfg.robot_radius + cfg.ir_range
         pos, angle = b.position, b.angle  # read once: each access crosses into pymunk
+        x, y = pos.x, pos.y
+        if walls_only:
+            near = cfg.robot_radius + thr + PAD  # a ray triggers on a hit nearer than this
+            lo, hi_x, hi_y = WALL_R + PAD, cfg.arena_w - WALL_R - PAD, cfg.arena_h - WALL_R - PAD
         for rel in self.ir_rays[side]:
             a = angle + rel
-            end = (pos.x + reach * math.cos(a), pos.y + reach * math.sin(a))
+            c, s = math.cos(a), math.sin(a)
+            if walls_only:  # the segment centre -> centre + near * (c, s) inside the walls' inner rectangle
+                ex, ey = x + near * c, y + near * s
+                if lo < ex < hi_x and lo < ey < hi_y and lo < x < hi_x and lo < y < hi_y:
+                    continue
+            end = (x + reach * c, y + reach * s)
             hit = self.space.segment_query_first(pos, end, 0.0, self._ir_filters[i])
             if hit is not None and hit.alpha * reach - cfg.robot_radius < thr:
                 return True
         return False
 
     def ir(self, i: int) -> tuple[bool, bool]:
-        """Robot i's left and right IR."""
-        return self.ir_side(i, 0), self.ir_side(i, 1)
+        """Robot i's left and right IR (``ir_side``, told when ``only_walls_near``)."""
+        cfg = self.cfg
+        thr = cfg.ir_threshold if self.ir_thr is None else max(float(self.ir_thr[i, 0]), float(self.ir_thr[i, 1]))
+        walls = self.only_walls_near(i, cfg.robot_radius + thr)
+        return self.ir_side(i, 0, walls), self.ir_side(i, 1, walls)
+
+    def only_walls_near(self, i: int, dist: float) -> bool:
+        """No box and no other robot lies within ``dist`` (+ geometry.PAD) of robot i's centre.
+        Conservative (the distances along each axis are lower bounds), so True only when certain;
+        False without the layout (``boxes`` None: a world checkpointed before it existed)."""
+        if self.boxes is None:
+            return False
+        pos = self.bodies[i].position
+        x, y, lim = pos.x, pos.y, dist + PAD
+        for bx, by, half in self.boxes:
+            if abs(x - bx) - half <= lim and abs(y - by) - half <= lim:
+                return False
+        near = lim + self.cfg.robot_radius
+        for j, b in enumerate(self.bodies):
+            if j != i:
+                p = b.position
+                if abs(p.x - x) <= near and abs(p.y - y) <= near:
+                    return False
+        return True
 
     def clear_line(self, i: int, j: int) -> bool:
         """Nothing but robots i and j lies on the segment between their centres."""

@@ -130,7 +130,7 @@ class World:
         }
         self._bumped: dict[int, bool] = {}
         self.scalar = ScalarSensors(cfg, self.space, self.bodies, self.shapes, self.commands,
-                                    self.alive, self.light)
+                                    self.alive, self.light, [(b.x, b.y, b.half) for b in self.layout.boxes])
         self.vector = VectorSensors(self.scalar, self.layout.boxes)
         self.scalar_max = SCALAR_MAX  # tests set 0 (always vectorised) or a big number (never)
 
@@ -314,10 +314,13 @@ class World:
                 vel = (vi * math.cos(body.angle), vi * math.sin(body.angle)) if actions[i] == _FORWARD \
                     else (0.0, 0.0)
                 drive.append((body, vel, float(w[i])))
+            # The angular velocity is set once: with an infinite moment and no damping nothing in
+            # a substep changes it. Contacts do change the velocity, so it is set every substep.
+            for body, _, om in drive:
+                body.angular_velocity = om
             for _ in range(cfg.substeps):
-                for body, vel, om in drive:
+                for body, vel, _ in drive:
                     body.velocity = vel
-                    body.angular_velocity = om
                 self.space.step(dt)
             linked = {}
             for src in self.channel.active:
