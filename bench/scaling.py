@@ -60,6 +60,7 @@ from pega.core import protocol  # noqa: E402
 from pega.core.interface import Action, Command, Sense  # noqa: E402
 from pega.world import World, WorldConfig  # noqa: E402
 from pega.world.arena import config_for_density  # noqa: E402
+from pega.services.gc_tuning import long_lived, refreeze  # noqa: E402
 
 ZENOH_N = (2, 8, 32, 64)
 WORLD_N = (64, 256, 1024, 4096, 10000)
@@ -123,9 +124,15 @@ def time_world(n: int, warm: int, ticks: int, seed: int = 1, scalar: bool = Fals
     """Build a constant-density world of n robots, run ``warm`` ticks, then time ``ticks`` ticks:
     (world, build s, senses ms/tick, step ms/tick, CPU ms/tick of senses + step)."""
     cfg = config_for_density(WorldConfig(), n, DENSITY)
+    with long_lived():  # the collector as the colony loop tunes it (services.gc_tuning)
+        return _time_world(cfg, n, warm, ticks, seed, scalar)
+
+
+def _time_world(cfg, n: int, warm: int, ticks: int, seed: int, scalar: bool) -> tuple[World, float, float, float, float]:
     t0 = time.perf_counter()
     w = World(cfg, n, np.random.default_rng(seed))
     build = time.perf_counter() - t0
+    refreeze()
     if scalar:
         w.scalar_max = n + 1
     for _ in range(warm):

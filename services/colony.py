@@ -23,6 +23,8 @@ from pega.world.faults import faults_by_robot
 
 from pega.schemas.config import ColonyConfig
 
+from .gc_tuning import long_lived, refreeze
+
 
 class Transport(Protocol):
     """Moves senses to brains and commands back, for one tick."""
@@ -109,7 +111,25 @@ def run_colony(
     the same tick, and once all answered the checkpoint goes to ``checkpoints``. ``resume`` (a
     stored checkpoint) continues from there: with the robots restored to the same tick and the
     record files cut back to the checkpoint's marks, the records equal an uninterrupted run's.
+
+    The garbage collector is tuned for the loop's duration (services.gc_tuning.long_lived).
     """
+    with long_lived():
+        return _run_colony(cfg, run, transport, write, on_state, should_stop, record_state, checkpoints, resume)
+
+
+def _run_colony(
+    cfg: ColonyConfig,
+    run: int,
+    transport: Transport,
+    write: Callable[[GenerationRecord], None],
+    on_state: Callable[[dict], None] | None = None,
+    should_stop: Callable[[], bool] = lambda: False,
+    record_state: Callable[[dict], None] | None = None,
+    checkpoints: CheckpointSink | None = None,
+    resume: dict | None = None,
+) -> ColonyResult:
+    """run_colony's body."""
     record_every = cfg.run.record_every if record_state is not None else 0
     ck_every = cfg.run.checkpoint_every
     if resume is not None:
@@ -122,6 +142,7 @@ def run_colony(
     else:
         world = World(cfg.world, cfg.run.robots, world_rng(cfg.run.seed, run))
         finished, fitness, best = set(), {}, {}
+    refreeze()  # the world lives as long as the loop
     resumed_at = world.tick if resume is not None else -1
     duplicates = 0
     waited_for: set[int] = set()  # dead robots the end already waited for in vain
@@ -153,6 +174,7 @@ def run_colony(
         if ck_every and world.tick % ck_every == 0 and 0 < world.tick != resumed_at:
             blob = world.checkpoint()
             world = World.restore(blob)  # recipe A: the run itself goes on from the restored copy
+            refreeze(collect=True)  # the replaced world is garbage now
             pending = {"run": run, "tick": world.tick, "world": blob, "finished": sorted(finished),
                        "fitness": {k: list(v) for k, v in fitness.items()}, "best": dict(best),
                        "records": sum(map(len, fitness.values())),

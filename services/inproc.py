@@ -3,7 +3,8 @@ in one helper process beside it (the machine's second core).
 
 Split mode (``split``; automatic from ``SPLIT_MIN`` robots on a machine with two or more cores,
 outside daemonic processes; several inproc runs at once, ``--jobs``, then share the cores):
-the robots with ids from ``cut`` up live in a spawned worker process, the others here. Each tick
+the robots with ids from ``cut`` up (the last 1 - MAIN_SHARE of them) live in a spawned worker
+process, the others here. Each tick
 the world's process sends the worker its robots' senses, steps its own brains meanwhile, and
 collects the worker's replies; the world cannot step before every reply is in (sense t+1 needs
 the physics after act t), so the two halves of the brains run side by side, not the brains beside
@@ -20,6 +21,7 @@ and is stopped by PID when the transport is collected.
 
 from __future__ import annotations
 
+import math
 import os
 import pickle
 from itertools import repeat
@@ -36,6 +38,11 @@ from pega.schemas.config import ColonyConfig
 #: From this many robots the brains are split over two processes (below it one process is faster:
 #: the pipe's fixed cost per tick outweighs half the brains).
 SPLIT_MIN = 256
+#: The share of the brains stepped in the world's process when split. The worker's brains cost
+#: more each (it unpickles their senses and pickles their replies), so an even split leaves the
+#: world's process waiting for it: at N = 10,000 (bench/colony_inproc.py, 2026-12-17) it waited
+#: 7-15 ms a tick after stepping its 5,000 brains, 1-2 ms (unpickling the replies) with 62 % here.
+MAIN_SHARE = 0.6
 _SPECIAL = 255  # reply byte of a command sent whole
 
 
@@ -94,7 +101,7 @@ class InprocTransport:
         n = cfg.run.robots
         if split is None:  # (a daemonic process may not start one)
             split = n >= SPLIT_MIN and (os.cpu_count() or 1) >= 2 and not current_process().daemon
-        self.cut = (n + 1) // 2 if split and n >= 2 else n  # robots >= cut step in the worker
+        self.cut = min(n - 1, math.ceil(n * MAIN_SHARE)) if split and n >= 2 else n  # robots >= cut step in the worker
         if brains is not None:
             self.brains = {int(i): Brain.restore(b, int(i), cfg.brain) for i, b in brains.items() if int(i) < self.cut}
         else:

@@ -4,6 +4,7 @@ checkpoints of stepping every brain in one process."""
 from __future__ import annotations
 
 import gc
+import math
 import os
 from dataclasses import replace
 
@@ -11,7 +12,7 @@ import pytest
 
 from pega.core.tasks import TASKS
 from pega.services.colony import run_colony, run_into
-from pega.services.inproc import InprocTransport, _code, _command
+from pega.services.inproc import MAIN_SHARE, InprocTransport, _code, _command
 from pega.services.records import read_checkpoint
 from pega.core.interface import Action, Command, Phase
 
@@ -73,7 +74,7 @@ def test_the_worker_process_stops_when_the_transport_goes():
     cfg = fast_config(robots=N, generations=1, seed=1, transport="inproc")
     tr = InprocTransport(cfg, 0, split=True)
     pid = tr._proc.pid
-    assert tr.cut == N // 2 and len(tr.brains) == N // 2
+    assert tr.cut == math.ceil(N * MAIN_SHARE) and len(tr.brains) == tr.cut < N  # MAIN_SHARE of them here
     del tr
     gc.collect()
     with pytest.raises(ProcessLookupError):

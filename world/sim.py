@@ -200,9 +200,7 @@ class World:
         same on both sensor paths), then the faults' draws."""
         u = noise.sensor_draws(self.cfg, self.rng, len(self.bodies))
         self.scalar.ir_thr = noise.ir_thresholds(self.cfg, u)  # both paths read it
-        out = self._true_senses()
-        if u is not None and out:
-            self._ir_flips(out, u)
+        out = self._true_senses(u)
         for i, sense in out.items():
             if sense.bumper and not self._bumped.get(i, False):
                 self.stats.collisions += 1
@@ -237,9 +235,11 @@ class World:
             out[i] = replace(out[i], ir_left=a, ir_right=b)
             self._last_ir[i] = (a, b)
 
-    def _true_senses(self) -> dict[int, Sense]:
+    def _true_senses(self, u: np.ndarray | None = None) -> dict[int, Sense]:
         """Every live robot's Sense as its IR thresholds of this loop and otherwise perfect sensors
-        read it, from the path this colony size takes."""
+        read it, from the path this colony size takes; with ``u`` (this loop's IR draws, from
+        world.noise.sensor_draws) the missed and false detections applied too (on the vectorised
+        path to the IR columns, before the Senses are built)."""
         ids = sorted(self.alive)
         if len(ids) <= self.scalar_max:
             sc, out = self.scalar, {}
@@ -249,8 +249,12 @@ class World:
                 be_l, be_r = sc.beacons(i)
                 out[i] = Sense(self.tick, ir_l, ir_r, int(sc.light_quadrant(i)), sc.bumper(i),
                                be_l, be_r, self.channel.take(i), self.channel.busy(i))
+            if u is not None and out:
+                self._ir_flips(out, u)
             return out
         cols = self.vector.columns(ids)
+        if u is not None:
+            cols[0], cols[1] = noise.ir_flips(self.cfg, u, np.asarray(ids, dtype=np.intp), cols[0], cols[1])
         self._last_ir.update(zip(ids, zip(cols[0].tolist(), cols[1].tolist())))
         return colony_senses(self.tick, ids, cols, self.channel)
 
