@@ -75,7 +75,7 @@ def reproduce(args: ReproduceOptions, console) -> int:
             # Each experiment directory is resumable: its finished runs are kept, the rest redone.
             launch = LaunchOptions(jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler,
                                    resume=c.out if c.resume else None)
-            summary, interrupted = run_with_progress(c.cfg, c.out, launch, console)
+            _, interrupted = run_with_progress(c.cfg, c.out, launch, console)
             if interrupted:
                 console.print(f"[yellow]interrupted[/] during {c.label}; run again to resume")
                 return 0
