@@ -7,7 +7,7 @@ the robots with ids from ``cut`` up (the last 1 - MAIN_SHARE of them) live in a 
 process, the others here. Each tick
 the world's process sends the worker its robots' senses, steps its own brains meanwhile, and
 collects the worker's replies; the world cannot step before every reply is in (sense t+1 needs
-the physics after act t), so the two halves of the brains run side by side, not the brains beside
+the physics after act t), so the two parts of the brains run side by side, not the brains beside
 the world. The brains are the same ``Brain`` objects with the same generators either way, so the
 commands and records are identical to stepping every brain here (tests/test_inproc_split.py).
 
