@@ -86,6 +86,7 @@ class ColonyResult:
     sensor_faults: dict
 
 
+@long_lived()
 def run_colony(
     cfg: ColonyConfig,
     run: int,
@@ -114,22 +115,6 @@ def run_colony(
 
     The garbage collector is tuned for the loop's duration (services.gc_tuning.long_lived).
     """
-    with long_lived():
-        return _run_colony(cfg, run, transport, write, on_state, should_stop, record_state, checkpoints, resume)
-
-
-def _run_colony(
-    cfg: ColonyConfig,
-    run: int,
-    transport: Transport,
-    write: Callable[[GenerationRecord], None],
-    on_state: Callable[[dict], None] | None = None,
-    should_stop: Callable[[], bool] = lambda: False,
-    record_state: Callable[[dict], None] | None = None,
-    checkpoints: CheckpointSink | None = None,
-    resume: dict | None = None,
-) -> ColonyResult:
-    """run_colony's body."""
     record_every = cfg.run.record_every if record_state is not None else 0
     ck_every = cfg.run.checkpoint_every
     if resume is not None:
