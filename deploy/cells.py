@@ -77,14 +77,14 @@ def _run_pooled(cells, jobs, on_done, on_run, last: float) -> None:
             last = now
             next_done += 1
 
+    todo = [prepare(c.cfg, c.out, c.resume) for c in cells]  # a bad directory fails before any run starts
     pool = ProcessPoolExecutor(jobs, mp_context=get_context("spawn"))
     futures: dict = {}
     try:
-        for i, c in enumerate(cells):
-            todo = prepare(c.cfg, c.out, c.resume)
-            left[i] = len(todo)
+        for i, (c, runs) in enumerate(zip(cells, todo)):
+            left[i] = len(runs)
             text = to_toml(c.cfg)
-            for r in todo:
+            for r in runs:
                 futures[pool.submit(run_inproc_one, text, r, str(c.out), None, c.resume)] = i
         finish_ready()
         pending = set(futures)

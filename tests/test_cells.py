@@ -62,3 +62,14 @@ def test_an_interrupted_pool_keeps_finished_runs_and_a_resume_does_only_the_rest
     fresh = _cells(tmp_path / "fresh")
     run_cells(fresh, 2)
     assert [_records(c) for c in cells] == [_records(c) for c in fresh], "interrupt + resume != one go"
+
+
+def test_a_cell_that_cannot_resume_stops_everything_before_any_run(tmp_path):
+    from pega.schemas.config import ConfigError
+
+    cells = _cells(tmp_path)
+    other = cells[1].cfg.with_run(seed=99)
+    launch(other, cells[1].out, jobs=1)  # the second directory holds runs of another configuration
+    with pytest.raises(ConfigError, match="another configuration"):
+        run_cells(cells, 2)
+    assert not (cells[0].out / "runs").exists(), "the first cell ran before the second was checked"
