@@ -45,9 +45,10 @@ from pega.core.interface import Action, Quadrant
 
 from .arena import Box
 from . import geometry as geo
-from .geometry import (PAD, WALL_R, Neighbours, ang_eps, boxes_on_segments, neighbours, robots_on_segments,
+from .geometry import (PAD, WALL_R, Neighbours, ang_eps, neighbours,
                        segment_hits_rect, wall_rects, wrap_np)
 from .links_vector import links
+from .sight_vector import clear
 from .sensors_scalar import ScalarSensors
 
 _POSE = pmb.BodyFields.BODY_ID | pmb.BodyFields.ANGLE | pmb.BodyFields.POSITION
@@ -237,33 +238,8 @@ class VectorSensors:
         return out[0], out[1]
 
     def _clear(self, g: Neighbours, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Line of sight for each pair (a[k], b[k]) of robots within the longest range: nothing but
-        the two robots on the segment between their centres (boxes, walls and other robots, live or
-        dead, block; the lamp does not)."""
-        npairs = len(a)
-        if npairs == 0:
-            return np.zeros(0, dtype=bool)
-        r, P = self.cfg.robot_radius, g.P
-        ax, ay = P[a, 0], P[a, 1]
-        Dx, Dy = P[b, 0] - ax, P[b, 1] - ay
-        len2 = Dx * Dx + Dy * Dy
-        blocked = np.zeros(npairs, dtype=bool)
-        amb = len2 == 0.0
-        for hit, near in (robots_on_segments(g, a, b, Dx, Dy, len2, r, geo.EPS),
-                          boxes_on_segments(g, self._boxes, a, Dx, Dy, geo.EPS)):
-            blocked |= hit
-            amb |= near
-        # walls: only a centre within the walls' radius of the boundary could see one
-        lo = WALL_R + geo.EPS
-        w, h = self.cfg.arena_w, self.cfg.arena_h
-        for k in (a, b):
-            x, y = P[k, 0], P[k, 1]
-            amb |= (x < lo) | (x > w - lo) | (y < lo) | (y > h - lo)
-        clear = ~blocked
-        for k in np.flatnonzero(amb & ~blocked).tolist():
-            self.fast_stats["los_exact"] += 1
-            clear[k] = self.scalar.clear_line(int(a[k]), int(b[k]))
-        return clear
+        """Line of sight for each pair (a[k], b[k]) of robots (world.sight_vector.clear)."""
+        return clear(self, g, a, b)
 
     def _beacons(self, g: Neighbours, A: np.ndarray, alive: np.ndarray,
                  ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
