@@ -115,13 +115,12 @@ def _cell_done(cfg: ColonyConfig, d: Path) -> bool:
 
 def ablate(opts: AblateOptions, console) -> int:
     """Run (or resume) every cell of ``opts`` into ``opts.out`` and write the comparison."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from pega.analysis import ablation
     from pega.analysis.report import write_report
 
     from .cells import Cell, run_cells
     from .launcher import finished_runs
+    from .progress import progress_bar
 
     cells = cell_configs(opts)
     out = opts.out
@@ -133,8 +132,7 @@ def ablate(opts: AblateOptions, console) -> int:
     write_json_atomic(out / "ablate.json", spec)
     dirs = {key: out / key[0] / key[1] for key in cells}
     total = sum(c.run.runs for c in cells.values())
-    progress = Progress(TextColumn("[bold]ablate[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=console, disable=opts.quiet)
+    progress = progress_bar("ablate", console, opts.quiet)
     failed = []
 
     def cell_done(cell: Cell, summary: dict, _wall: float) -> None:

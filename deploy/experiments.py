@@ -89,13 +89,11 @@ def reproduce(args: ReproduceOptions, console) -> int:
 def _reproduce_pooled(cells: list[Cell], args: ReproduceOptions, console, done) -> bool:
     """Every experiment's runs on one pool of ``args.jobs`` processes (deploy/cells.py), with a
     progress bar over all runs; False if the user interrupted (finished runs are kept)."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from .launcher import finished_runs
+    from .progress import progress_bar
 
     total = sum(c.cfg.run.runs for c in cells)
-    progress = Progress(TextColumn("[bold]reproduce[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=console, disable=args.quiet)
+    progress = progress_bar("reproduce", console, args.quiet)
     try:
         with progress:
             bar = progress.add_task(f"{len(cells)} experiments, {args.jobs} jobs", total=total,

@@ -93,7 +93,7 @@ def _part(out: Path, start: str, index: int) -> Path:
 
 def landscape(opts: LandscapeOptions, console) -> int:
     """Run (or resume) the landscape of ``opts`` into ``opts.out``; write its files at the end."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from .progress import progress_bar
 
     cfg, title = experiment_or_file(opts.experiment)
     task = cfg.run.task
@@ -111,8 +111,7 @@ def landscape(opts: LandscapeOptions, console) -> int:
     write_json_atomic(out / "spec.json", spec)
     bits = {i: bits_to_str(layout.encode(choices_of(layout, i))) for i in indices}
     done = {s: {i for i in indices if _part(out, s, i).exists()} for s in starts}
-    progress = Progress(TextColumn(f"[bold]landscape[/] {title} {{task.description}}"), BarColumn(),
-                        MofNCompleteColumn(), TimeElapsedColumn(), console=console, disable=opts.quiet)
+    progress = progress_bar("landscape", console, opts.quiet, subtitle=title)
     try:
         with progress:
             bar = progress.add_task("", total=len(indices) * len(starts), completed=sum(map(len, done.values())))

@@ -15,6 +15,13 @@ from pega.services import wire
 from .report_table import fitted
 
 
+def progress_bar(title: str, console=None, quiet: bool = False, subtitle: str = "") -> Progress:
+    """The one progress bar of every long command: "<title> [<subtitle>] <description> [bar] k/n elapsed"."""
+    lead = f"[bold]{title}[/] {subtitle} " if subtitle else f"[bold]{title}[/] "
+    return Progress(TextColumn(lead + "{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), console=console, disable=quiet)
+
+
 class ColonyView:
     """Aggregates status records and world state (from any thread) and renders them."""
 
@@ -27,8 +34,7 @@ class ColonyView:
         self.last: dict[int, GenerationRecord] = {}
         self.state: dict = {}
         self.done_records = 0
-        self.progress = Progress(TextColumn(f"[bold]{title}[/] {{task.description}}"), BarColumn(),
-                                 MofNCompleteColumn(), TimeElapsedColumn())
+        self.progress = progress_bar(title)
         self.task = self.progress.add_task("", total=robots * generations * runs)
 
     def on_record(self, rec: GenerationRecord) -> None:

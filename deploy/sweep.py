@@ -20,6 +20,7 @@ from pega.schemas.config import ColonyConfig, ConfigError, load
 from .cells import Cell, run_cells
 from .cli_types import SweepOptions
 from .launcher import finished_runs
+from .progress import progress_bar
 
 
 def parse_sizes(text: str) -> list[int]:
@@ -88,13 +89,6 @@ def sweep_spec(args: SweepOptions) -> dict:
     return spec
 
 
-def _progress(console, quiet: bool):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(TextColumn("[bold]sweep[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), console=console, disable=quiet)
-
-
 def _sweep(args: SweepOptions, spec: dict, console, client) -> int:
     base = load(args.config) if args.config else ColonyConfig()
     out: Path = args.out
@@ -108,7 +102,7 @@ def _sweep(args: SweepOptions, spec: dict, console, client) -> int:
     cells = [(m, n) for m in spec["methods"] for n in spec["sizes"]]
     total = len(cells) * spec["runs"]
     done = sum(len(finished_runs(out / m / f"n{n}", spec["runs"])) for m, n in cells)
-    progress = _progress(console, args.quiet)
+    progress = progress_bar("sweep", console, args.quiet)
     if client is not None:
         cfgs = {(m, n): combo_config(base, spec, m, n) for m, n in cells}
         return sweep_on_cluster(client, args.scheduler, out, {out / m / f"n{n}": c for (m, n), c in cfgs.items()},
