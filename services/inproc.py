@@ -11,7 +11,8 @@ the physics after act t), so the two parts of the brains run side by side, not t
 the world. The brains are the same ``Brain`` objects with the same generators either way, so the
 commands and records are identical to stepping every brain here (tests/test_inproc_split.py).
 
-Wire (a ``multiprocessing`` pipe, pickles between our own two processes only): senses go as
+Wire (a ``multiprocessing`` pipe, pickles between our own two processes only, read back by an
+unpickler that resolves only the interface types, ``_PipeUnpickler``): senses go as
 they are (the world shares one Sense object between robots that read the same, which pickle's
 memo sends once); a plain command (no frame, int action and phase, bool beacon) comes back as one
 byte and is rebuilt from a table of shared frozen Commands; others come back whole. The worker is
@@ -21,6 +22,7 @@ and is stopped by PID when the transport is collected.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import pickle
@@ -46,6 +48,23 @@ MAIN_SHARE = 0.6
 _SPECIAL = 255  # reply byte of a command sent whole
 
 
+class _PipeUnpickler(pickle.Unpickler):
+    """Resolves only the firmware's interface types (Sense, Command, GenerationRecord and their
+    enums): what the pipe carries besides builtins. A message naming anything else is refused."""
+
+    def find_class(self, module: str, name: str):
+        if module == "pega.core.interface":
+            obj = super().find_class(module, name)
+            if isinstance(obj, type) and obj.__module__ == module:
+                return obj
+        raise pickle.UnpicklingError(f"the brains' pipe may not name {module}.{name}")
+
+
+def _loads(data: bytes):
+    """One message of the pipe (``_PipeUnpickler``)."""
+    return _PipeUnpickler(io.BytesIO(data)).load()
+
+
 def _code(cmd: Command) -> int:
     """One byte for a plain command (action 0-7, beacon, phase 0-14), else _SPECIAL."""
     a, b, p = cmd.action, cmd.beacon, cmd.phase
@@ -67,7 +86,7 @@ def _worker(conn, cfg: ColonyConfig, run: int, ids: list[int], snaps: dict[int, 
         brains = {i: Brain(i, cfg.brain, robot_rng(cfg.run.seed, run, i)) for i in ids}
     while True:
         try:
-            rids, senses, checkpoint = pickle.loads(conn.recv_bytes())
+            rids, senses, checkpoint = _loads(conn.recv_bytes())
         except (EOFError, OSError):
             return
         saved = {i: b.snapshot() for i, b in brains.items()} if checkpoint else None
@@ -142,7 +161,7 @@ class InprocTransport:
     def _collect(self, far: list[int]) -> dict[int, tuple[Command, GenerationRecord | None]]:
         """The worker's replies to the senses of ``far``, as ``exchange`` returns them."""
         try:
-            codes, special, recs, saved = pickle.loads(self._conn.recv_bytes())
+            codes, special, recs, saved = _loads(self._conn.recv_bytes())
         except (EOFError, OSError):
             raise RuntimeError(f"the brains' worker process (pid {self._proc.pid}) died") from None
         if saved is not None:

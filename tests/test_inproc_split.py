@@ -92,3 +92,21 @@ def test_command_codes_round_trip_and_refuse_what_they_cannot_hold():
         assert c != 255 and _command(c) == cmd and type(_command(c).action) is int
     for cmd in (Command(Action.STOP, phase=Phase.DONE), Command(1, True, b"x", 1), Command(1, 1, None, 1)):
         assert _code(cmd) == 255
+
+
+def test_the_pipe_unpickles_only_the_interface_types():
+    import pickle
+
+    from pega.core.interface import Action, Command, Sense
+    from pega.services.inproc import _loads
+
+    msg = ([3], [Sense(7, True, False, 1, False, False, True, (b"\x01",), False)], False)
+    assert _loads(pickle.dumps(msg, pickle.HIGHEST_PROTOCOL)) == msg
+    assert _loads(pickle.dumps(Command(Action.LEFT), pickle.HIGHEST_PROTOCOL)) == Command(Action.LEFT)
+
+    class Evil:
+        def __reduce__(self):
+            return (os.system, ("true",))
+
+    with pytest.raises(pickle.UnpicklingError, match="posix.system|os.system"):
+        _loads(pickle.dumps(Evil()))
