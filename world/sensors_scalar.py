@@ -70,12 +70,13 @@ class ScalarSensors:
         if walls_only:
             near = cfg.robot_radius + thr + PAD  # a ray triggers on a hit nearer than this
             lo, hi_x, hi_y = WALL_R + PAD, cfg.arena_w - WALL_R - PAD, cfg.arena_h - WALL_R - PAD
+            walls_only = lo < x < hi_x and lo < y < hi_y  # the centre inside the walls' inner rectangle
         for rel in self.ir_rays[side]:
             a = angle + rel
             c, s = math.cos(a), math.sin(a)
-            if walls_only:  # the segment centre -> centre + near * (c, s) inside the walls' inner rectangle
+            if walls_only:  # and the ray's end at trigger length too: the segment lies inside it
                 ex, ey = x + near * c, y + near * s
-                if lo < ex < hi_x and lo < ey < hi_y and lo < x < hi_x and lo < y < hi_y:
+                if lo < ex < hi_x and lo < ey < hi_y:
                     continue
             end = (x + reach * c, y + reach * s)
             hit = self.space.segment_query_first(pos, end, 0.0, self._ir_filters[i])
