@@ -1,5 +1,9 @@
 """Launching a colony: the embedded router, one world process and one process per robot.
 
+Each world process but a secure colony's hosts a router of its own, joined to the launcher's
+(``pega world --listen``); its local robots connect to it, so a tick's messages cross one link
+each way, while monitors, views and robots on other hosts use the launcher's router.
+
 Processes are started with ``subprocess`` (never fork after Zenoh is loaded) and stopped by
 their PIDs; their logs go to ``<out>/logs/``. The inproc transport runs the same colony loop
 in this process (or, with several jobs, in spawned worker processes, one run each).
@@ -108,6 +112,9 @@ class ZenohColony:
         else:
             self.session = bus.open_client(connect) if connect else bus.open_router(self.endpoint, rx_threads=rx)
         self.subs = []
+        # one token per lane: a world hosting its robots' router stops when its launcher is gone
+        self.tokens = [self.session.liveliness().declare_token(keys.launcher_alive(self.lane_name(lane)))
+                       for lane in range(lanes)]
         cfg_text = to_toml(cfg)
         for lane in range(lanes):
             def on_query(query, lane=lane):
@@ -141,17 +148,25 @@ class ZenohColony:
         ``resume``: continue from the run directory's checkpoint, if it has one (the world from its
         file, the robots active then from theirs); otherwise the run starts from the beginning.
         Robots on other hosts (``remote_ids``) keep no checkpoint here, so such a run restarts."""
+        from pega.services import bus
+
         cfg_path = str(self.out / "config.toml")
-        common = ["--config", cfg_path, "--run", str(run), "--connect", self.endpoint,
-                  "--colony", self.lane_name(lane)]
+
+        def common(connect: str) -> list[str]:
+            return ["--config", cfg_path, "--run", str(run), "--connect", connect, "--colony", self.lane_name(lane)]
+
+        # The world hosts its robots' router (one hop less a message, docs/scaling.md), joined to
+        # this one; a secure colony keeps one router, whose ACL names every process.
+        world_ep = bus.free_endpoint() if self.secrets is None else None
         logs = self.out / "logs"
         d = self.stage.get(run) or run_dir(self.out, run)
         ck = read_checkpoint(d) if resume and not self.remote_ids else None
-        world = spawn("pega.services.world_node", [*common, "--out", str(d),
-                                              *(["--resume"] if ck else []), *self.credentials_args()],
+        world = spawn("pega.services.world_node", [*common(self.endpoint), "--out", str(d),
+                                                   *(["--listen", world_ep] if world_ep else []),
+                                                   *(["--resume"] if ck else []), *self.credentials_args()],
                       logs / f"world-{run:03d}.log")
         self.current_run[lane] = run
-        self._common[lane] = common
+        self._common[lane] = common(world_ep or self.endpoint)  # this lane's local robots
         ids = [i for i in range(self.cfg.run.robots) if i not in self.remote_ids]
         if ck is not None:  # finished or dead robots get no more senses: no process
             robots = [self._spawn_robot(lane, run, i, from_tick=ck["tick"]) for i in ck["active"]]
@@ -233,6 +248,8 @@ class ZenohColony:
             listener.close()
         for s in self.subs:
             s.undeclare()
+        for token in self.tokens:
+            token.undeclare()
         self.session.close()
 
 

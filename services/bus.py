@@ -226,7 +226,11 @@ def open_router(listen: str, dictionary_file: str | Path | None = None, acl: dic
     go silent at once (see ``ROUTER_RX_THREADS``). Zenoh reads them from ZENOH_RUNTIME when the
     process opens its first session, so they apply only if this is the first one (and ZENOH_RUNTIME
     is not set already); the variable is removed again so child processes do not inherit it."""
-    c = router_config(listen, dictionary_file, acl, tls)
+    return open_router_config(router_config(listen, dictionary_file, acl, tls), rx_threads)
+
+
+def open_router_config(c: zenoh.Config, rx_threads: int = ROUTER_RX_THREADS) -> zenoh.Session:
+    """Open a router session from config ``c`` with ``rx_threads`` receive threads (see ``open_router``)."""
     if "ZENOH_RUNTIME" in os.environ:
         return zenoh.open(c)
     os.environ["ZENOH_RUNTIME"] = f"(rx: (worker_threads: {int(rx_threads)}))"
@@ -234,6 +238,13 @@ def open_router(listen: str, dictionary_file: str | Path | None = None, acl: dic
         return zenoh.open(c)
     finally:
         del os.environ["ZENOH_RUNTIME"]
+
+
+def open_world_router(listen: str, hub: str, rx_threads: int = ROUTER_RX_THREADS) -> zenoh.Session:
+    """A world process's own router: its robots connect to ``listen`` and it joins the colony's
+    router at ``hub`` (monitors, views and robots on other hosts reach the colony through that
+    one; Zenoh routes between the two by the subscriptions declared on each side)."""
+    return open_router_config(config("router", listen=listen, connect=hub), rx_threads)
 
 
 BLOCK = zenoh.CongestionControl.BLOCK

@@ -18,6 +18,8 @@ Bench only (bench/ticks.py's bare echo, one sense message per robot, as the colo
 Launcher:
     pega/<c>/world/config        queryable: the colony's configuration and current run, for robot
                                  processes started on other hosts (`pega robots`)
+    pega/<c>/alive/launcher      the launcher's liveliness token: a world hosting its robots'
+                                 router (`pega world --listen`) stops its run when it goes
 """
 
 from __future__ import annotations
@@ -87,6 +89,10 @@ def all_alive(colony: str) -> str:
 
 def world_alive(colony: str) -> str:
     return f"{_base(colony)}/alive/world"
+
+
+def launcher_alive(colony: str) -> str:
+    return f"{_base(colony)}/alive/launcher"
 
 
 def state(colony: str) -> str:

@@ -5,6 +5,13 @@ its end, writes ``<run dir>/generations.jsonl`` and ``summary.json`` (and ``chec
 every ``run.checkpoint_every`` ticks), publishes ``world/end`` and exits. With ``--resume`` it
 continues from the run directory's checkpoint, waiting only for the robots that were active then
 (started with ``pega robot --from-checkpoint TICK``).
+
+With ``--listen`` the world process hosts a Zenoh router of its own, joined to the colony's
+router at ``--connect``: its robots connect to it, so each sense and each act crosses one link
+(world <-> robot) instead of two (world <-> colony router <-> robot), while monitors, views and
+robots on other hosts still reach the colony through the router at ``--connect``
+(docs/architecture.md, docs/scaling.md). The launcher does this for every colony but a
+``--secure`` one, whose single router enforces the access-control rules.
 """
 
 from __future__ import annotations
@@ -14,6 +21,8 @@ import signal
 import sys
 import threading
 from pathlib import Path
+
+import zenoh
 
 from pega.core.tasks import get_task
 
@@ -26,10 +35,29 @@ from .zenoh_transport import ZenohTransport
 log = logging.getLogger("pega.world")
 
 
+def watch_launcher(session, colony: str, stop: threading.Event):
+    """Set ``stop`` once the launcher's liveliness token, seen before, is gone: this world hosts its
+    robots' router, so they would run on without anyone to view, stop or resume the colony. The
+    run then ends "stopped" and ``pega run --resume`` continues it. The liveliness subscriber."""
+    seen = threading.Event()
+
+    def on_launcher(sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            seen.set()
+        elif seen.is_set() and not stop.is_set():
+            log.warning("the launcher is gone; stopping the run (pega run --resume continues it)")
+            stop.set()
+
+    return session.liveliness().declare_subscriber(keys.launcher_alive(colony), on_launcher, history=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = node_parser("pega world", "Run the world process of a colony.")
     p.add_argument("--out", required=True, help="run directory for generations.jsonl and summary.json")
     p.add_argument("--resume", action="store_true", help="continue from the run directory's checkpoint")
+    p.add_argument("--listen", metavar="ENDPOINT",
+                   help="host the colony's router for this world's robots on ENDPOINT (e.g. tcp/127.0.0.1:7448), "
+                        "joined to the router at --connect; robots then connect here")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s world: %(message)s")
     cfg, colony = load_node(args, "pega world")
@@ -48,12 +76,24 @@ def main(argv: list[str] | None = None) -> int:
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
     out = Path(args.out)
-    with bus.open_client(args.connect, credentials=args.credentials) as session:
+    if args.listen:
+        try:
+            bus.check_endpoint(args.listen)
+            if args.credentials:
+                raise ValueError("a secure colony keeps one router (its ACL); --listen cannot take --credentials")
+        except ValueError as exc:
+            print(f"pega world: --listen: {exc}", file=sys.stderr)
+            return 2
+    rx = max(bus.ROUTER_RX_THREADS, cfg.run.robots + 4)  # as the launcher's router: see bus.ROUTER_RX_THREADS
+    opened = (bus.open_world_router(args.listen, args.connect, rx) if args.listen
+              else bus.open_client(args.connect, credentials=args.credentials))
+    with opened as session:
         transport = ZenohTransport(session, colony, cfg.run.robots, get_task(cfg.run.task).layout.n_bits,
                                    act_timeout_s=cfg.run.act_timeout_s)
         state_pub = session.declare_publisher(keys.state(colony), congestion_control=bus.DROP)
         end_pub = session.declare_publisher(keys.end(colony), congestion_control=bus.BLOCK)
         token = session.liveliness().declare_token(keys.world_alive(colony))
+        watch = watch_launcher(session, colony, stop) if args.listen else None
         wanted = transport.expected if resume is None else set(resume["active"])
         joined = transport.wait_joined(cfg.run.join_timeout_s, wanted)
         if not wanted <= joined:
@@ -69,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         end_pub.put(wire.encode_end(args.run, summary["end"]))
         token.undeclare()
+        if watch is not None:
+            watch.undeclare()
         transport.close()
         state_pub.undeclare()
         end_pub.undeclare()

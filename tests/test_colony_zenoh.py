@@ -40,6 +40,25 @@ def test_a_colony_past_one_sense_batch_gives_the_inproc_records(tmp_path):
     assert summary["runs"][0]["transport"]["dropped"] == {}
 
 
+def test_local_robots_use_their_worlds_router_and_the_launchers_router_still_sees_them(tmp_path, reaper):
+    """The world hosts its robots' router (pega world --listen), joined to the launcher's: the
+    robots connect there, and their records still reach a subscriber on the launcher's router."""
+    cfg = fast_config(robots=2, generations=1, seed=2, colony="hop")
+    with zenoh_colony(cfg, tmp_path, reaper) as (colony, tap, start):
+        start()
+        world, robots = colony.running[0]
+
+        def arg(p, name):
+            return p.args[p.args.index(name) + 1]
+
+        listen = arg(world, "--listen")
+        assert listen != colony.endpoint and arg(world, "--connect") == colony.endpoint
+        assert [arg(r, "--connect") for r in robots] == [listen, listen]
+        assert tap.wait_for(lambda r: r["robot"] == 1)
+        assert colony.wait_run(0) == 0
+    assert len(records(tmp_path / "runs" / "000" / "generations.jsonl")) == 2
+
+
 def test_killed_robot_is_dropped_and_colony_finishes_without_losing_records(tmp_path, reaper):
     cfg = fast_config(robots=3, generations=4, seed=3, colony="killtest", rejoin_grace_s=0.5)
     with zenoh_colony(cfg, tmp_path, reaper) as (colony, tap, start):
