@@ -314,9 +314,11 @@ def message_sizes() -> tuple[int, int]:
 
 
 def echo_run(n: int, seconds: float, warmup_s: float, on_router: bool = False,
-             join_timeout_s: float = 30.0) -> Result:
-    """The lockstep echo; the world loop publishes through a client session of the router (the
-    colony's hops: world -> router -> robot), or with ``on_router`` from the router session itself."""
+             join_timeout_s: float = 30.0, work_us: float = 0.0) -> Result:
+    """The lockstep echo; the world loop publishes through a client session of the router (world
+    -> router -> robot), or with ``on_router`` from the router session itself (world -> robot, the
+    colony's hops since the world process hosts its robots' router). ``work_us``: the world loop
+    spins that long before each tick's puts, as a colony's world computes its physics there."""
     res = Result(ECHO_ROUTER if on_router else ECHO, "zenoh", n)
     colony = f"bench-{os.getpid()}-echo-{n}"
     endpoint = bus.free_endpoint()
@@ -368,7 +370,13 @@ def echo_run(n: int, seconds: float, warmup_s: float, on_router: bool = False,
                                            f"exited {dead}) {logs}".strip())
                     cond.wait(min(left, 0.2))
 
+            work_s = work_us / 1e6
+
             def tick() -> None:
+                if work_s:
+                    spin_until = time.perf_counter() + work_s
+                    while time.perf_counter() < spin_until:
+                        pass
                 with cond:
                     waiting.update(ids)
                 for i in ids:
@@ -397,7 +405,7 @@ def echo_run(n: int, seconds: float, warmup_s: float, on_router: bool = False,
             res.ticks_per_s = round(count / wall, 1)
             res.world_router_ms_per_tick, res.robots_ms_per_tick, res.others_cores = cpu_per_tick(a, b)
             res.end = "done"
-            res.extra = {"stray_acts": strays[0]}
+            res.extra = {"stray_acts": strays[0], "work_us": work_us}
             res.load = round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
         except (KeyboardInterrupt, SystemExit):
             raise
@@ -449,9 +457,9 @@ def render(console: Console, results: list[Result], sizes: tuple[int, int], quic
             console.print(f"[red]{r.kind} N={r.robots} failed: {r.error}[/red]")
     console.print(
         f"Echo: sense {sizes[0]} B, act {sizes[1]} B (services.wire encodings), BLOCK, lockstep. "
-        f"'{ECHO}': the world loop uses a client session of the router, the colony's hops "
+        f"'{ECHO}': the world loop uses a client session of the router "
         f"(world -> router -> robot); '{ECHO_ROUTER}': the world loop publishes from the router session itself "
-        "(one hop less). CPU 'world+router' is the world process plus this process (router; for the "
+        "(one hop less: the colony's hops, its world process hosting its robots' router). CPU 'world+router' is the world process plus this process (router; for the "
         "echo also its world loop; for inproc all of it; inproc brains run there). 'others cores': CPU that "
         "other processes of the machine used meanwhile, in cores; above ~0.2 the figures are disturbed.")
     console.print("[bold]The colony figures include physics and brains; the echo has neither.[/bold]")
@@ -465,12 +473,50 @@ def render(console: Console, results: list[Result], sizes: tuple[int, int], quic
                           f"({mark} the target >= {TARGET_RATIO})")
 
 
+def echo_work(works: list[float], json_path: str | None, quick: bool = False) -> int:
+    """``--echo-work``: the echo with a spinning world loop; prints the round trip per tick beside
+    the work (tick time minus work), two rounds alternating."""
+    console = Console(width=None if sys.stdout.isatty() else 120)
+    t = Table(title="bare echo with work in the world loop (round trip = 1/ticks_per_s - work)")
+    for name in ("N", "routing", "work µs", "ticks/s", "round trip µs", "round"):
+        t.add_column(name, justify="right")
+    rows = []
+    seconds, warm = (1.0, 0.3) if quick else (2.0, 0.5)
+    for rnd in (1, 2):
+        for n in (2, 8):
+            for work in works:
+                for on_router in (True, False):
+                    r = echo_run(n, seconds, warm, on_router=on_router, work_us=work)
+                    trip = 1e6 / r.ticks_per_s - work if r.ticks_per_s else None
+                    rows.append(asdict(r) | {"round_trip_us": trip, "round": rnd})
+                    t.add_row(str(n), "world on router" if on_router else "world via router", f"{work:g}",
+                              f"{r.ticks_per_s:,.0f}", _fmt(trip, ".0f"), str(rnd),
+                              style="red" if r.error else None)
+    console.print(t)
+    if json_path:
+        Path(json_path).write_text(json.dumps({**run_header(quick, 0.0, os.getloadavg()[0]),
+                                               "echo_work": rows}, indent=2) + "\n")
+    return 1 if any(r["error"] for r in rows) else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="shorter runs (a smoke test, noisier numbers)")
     p.add_argument("--json", metavar="FILE", help="also write the numbers as JSON to FILE")
     p.add_argument("--codec", action="store_true", help="only the per-message codec cost (bench/codec.py)")
+    p.add_argument("--echo-work", metavar="US,...",
+                   help="only the echo at N=2 and 8, both routings, with the world loop spinning each of "
+                        "these microseconds before every tick (e.g. 0,100,200): what work between "
+                        "messages costs the round trip")
     args = p.parse_args(argv)
+    if args.echo_work:
+        try:
+            works = [float(x) for x in args.echo_work.split(",")]
+            if any(w < 0 or w > 100_000 for w in works):
+                raise ValueError
+        except ValueError:
+            p.error(f"--echo-work takes comma-separated microseconds in 0..100000, got {args.echo_work!r}")
+        return echo_work(works, args.json, quick=args.quick)
     if args.codec:
         import codec
 

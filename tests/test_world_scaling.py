@@ -223,6 +223,36 @@ def test_colony_shrinking_below_scalar_max_switches_paths_seamlessly():
     assert [b.position for b in one.bodies] == [b.position for b in ref.bodies]
 
 
+def test_collisions_and_snapshots_are_the_same_on_both_paths_across_deaths():
+    """The vectorised path counts bumps from its bumper column and hands viewers its IR columns
+    only when a snapshot asks: the counts and every snapshot (a dead robot's last IR included)
+    equal the scalar path's, tick by tick."""
+    worlds = [World(WorldConfig(), 30, np.random.default_rng(5)) for _ in range(2)]
+    worlds[0].scalar_max, worlds[1].scalar_max = 0, 100
+    rngs = [np.random.default_rng(6) for _ in worlds]
+    for t in range(40):
+        for w, rng in zip(worlds, rngs):
+            if t in (10, 25):
+                w.kill(int(rng.integers(0, 30)))
+            w.senses()
+            w.step(random_commands(rng, w.alive))
+        if t % 3 == 0:
+            fast, exact = (w.snapshot() for w in worlds)
+            assert fast == exact
+        assert worlds[0].stats.collisions == worlds[1].stats.collisions
+    assert worlds[0].stats.collisions > 0 and len(worlds[0].alive) < 30
+
+
+def test_a_checkpoint_whose_bumpers_are_a_dict_restores_them():
+    """Checkpoints written before the bumpers were an array (``_bumped``: robot -> bool) resume."""
+    w = World(WorldConfig(), 4, np.random.default_rng(1))
+    w._bumped[[1, 3]] = True
+    state = w.__getstate__() | {"_bumped": {0: False, 1: True, 3: True}}
+    old = World.__new__(World)
+    old.__setstate__(state)
+    assert old._bumped.tolist() == [False, True, False, True]
+
+
 def test_snapshot_reads_the_same_poses_as_pose():
     w = World(WorldConfig(), 30, np.random.default_rng(3))
     rng = np.random.default_rng(4)

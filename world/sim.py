@@ -122,13 +122,15 @@ class World:
         self.channel = Channel(cfg.bit_error_rate, rng, cfg.frame_loss_rate)
         self._faults = faults_by_robot(cfg.sensor_faults)
         self.stats = WorldStats()
-        self._last_ir: dict[int, tuple[bool, bool]] = {}
+        self._last_ir: dict[int, tuple[bool, bool]] = {}  # for viewers: each robot's last IR reading
+        # the vectorised path's last (ids, ir_left, ir_right, bumper) columns, not yet in _last_ir
+        self._ir_pending: tuple[np.ndarray, ...] | None = None
         self.arena_info = {
             "w": cfg.arena_w, "h": cfg.arena_h, "robot_r": cfg.robot_radius, "lamp_r": cfg.lamp_radius,
             "ir_angle_deg": cfg.ir_angle_deg, "ir_reach": cfg.ir_threshold,
             "boxes": [[b.x, b.y, b.half] for b in self.layout.boxes],
         }
-        self._bumped: dict[int, bool] = {}
+        self._bumped = np.zeros(n_robots, dtype=bool)  # each robot's bumper at its last reading
         self.scalar = ScalarSensors(cfg, self.space, self.bodies, self.shapes, self.commands,
                                     self.alive, self.light, [(b.x, b.y, b.half) for b in self.layout.boxes])
         self.vector = VectorSensors(self.scalar, self.layout.boxes)
@@ -144,6 +146,19 @@ class World:
         continues exactly as the run did.
         """
         return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def __getstate__(self) -> dict:
+        self._flush_ir()
+        return {k: v for k, v in self.__dict__.items() if k != "_ir_pending"}
+
+    def __setstate__(self, state: dict) -> None:
+        bumped = state.get("_bumped")
+        if isinstance(bumped, dict):  # a checkpoint written before the bumpers were an array
+            arr = np.zeros(len(state["bodies"]), dtype=bool)
+            arr[list(bumped)] = list(bumped.values())
+            state["_bumped"] = arr
+        self.__dict__.update(state)
+        self._ir_pending = None
 
     @staticmethod
     def restore(data: bytes) -> "World":
@@ -201,10 +216,16 @@ class World:
         u = noise.sensor_draws(self.cfg, self.rng, len(self.bodies))
         self.scalar.ir_thr = noise.ir_thresholds(self.cfg, u)  # both paths read it
         out = self._true_senses(u)
-        for i, sense in out.items():
-            if sense.bumper and not self._bumped.get(i, False):
-                self.stats.collisions += 1
-            self._bumped[i] = sense.bumper
+        if self._ir_pending is None:  # the scalar path: a few robots
+            bumped = self._bumped
+            for i, sense in out.items():
+                if sense.bumper and not bumped[i]:
+                    self.stats.collisions += 1
+                bumped[i] = sense.bumper
+        else:  # the vectorised path: the bumper column of its readings
+            ids, bump = self._ir_pending[0], self._ir_pending[3]
+            self.stats.collisions += int(np.count_nonzero(bump & ~self._bumped[ids]))
+            self._bumped[ids] = bump
         if self._faults:
             for i in sorted(out):
                 if i in self._faults:
@@ -242,6 +263,7 @@ class World:
         path to the IR columns, before the Senses are built)."""
         ids = sorted(self.alive)
         if len(ids) <= self.scalar_max:
+            self._flush_ir()
             sc, out = self.scalar, {}
             for i in ids:
                 ir_l, ir_r = sc.ir(i)
@@ -255,8 +277,21 @@ class World:
         cols = self.vector.columns(ids)
         if u is not None:
             cols[0], cols[1] = noise.ir_flips(self.cfg, u, np.asarray(ids, dtype=np.intp), cols[0], cols[1])
-        self._last_ir.update(zip(ids, zip(cols[0].tolist(), cols[1].tolist())))
+        k = np.asarray(ids, dtype=np.intp)
+        pending = self._ir_pending
+        if pending is not None and not np.array_equal(pending[0], k):
+            self._flush_ir()  # robots of the older reading that this one does not cover
+        self._ir_pending = (k, cols[0], cols[1], cols[3])
         return colony_senses(self.tick, ids, cols, self.channel)
+
+    def _flush_ir(self) -> None:
+        """Put the vectorised path's last IR columns into ``_last_ir`` (only viewers read it: a
+        dict update of every robot each loop cost ~1 ms at 10,000 robots)."""
+        pending = self._ir_pending
+        if pending is not None:
+            ids, left, right, _ = pending
+            self._last_ir.update(zip(ids.tolist(), zip(left.tolist(), right.tolist())))
+            self._ir_pending = None
 
     # -- acting --------------------------------------------------------------------------------
     def kill(self, i: int) -> None:
@@ -343,6 +378,7 @@ class World:
         robots: [id, x, y, heading, phase, alive, ir_left, ir_right, beacon];
         links: [src, dst] for every IR frame in flight that still reaches dst.
         """
+        self._flush_ir()
         P, A, _ = self.vector.read_poses()  # the bodies' own floats, as pose(i) reads them
         xs, ys, angles = P[:, 0].tolist(), P[:, 1].tolist(), A.tolist()
         cmds, alive, last = self.commands, self.alive, self._last_ir
