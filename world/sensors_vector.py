@@ -53,7 +53,7 @@ from .sensors_scalar import ScalarSensors
 
 _POSE = pmb.BodyFields.BODY_ID | pmb.BodyFields.ANGLE | pmb.BodyFields.POSITION
 _MOTOR = pmb.BodyFields.VELOCITY | pmb.BodyFields.ANGULAR_VELOCITY
-_BEACON, _ACTION = attrgetter("beacon"), attrgetter("action")
+_BEACON = attrgetter("beacon")
 
 
 class VectorSensors:
@@ -331,11 +331,13 @@ class VectorSensors:
         """For each transmitter, the live robots linked to it (world.links_vector.links)."""
         return links(self, g, A, sources)
 
-    def step(self, dt: float, substeps: int, drive: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, dt: float, substeps: int, drive: tuple[np.ndarray, np.ndarray],
+             actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One loop of physics (``substeps`` steps of dt) under this loop's motors, ``drive`` =
-        (forward speed, angular velocity) by robot id (world.noise.motors); the end poses P, A."""
+        (forward speed, angular velocity) by robot id (world.noise.motors), ``actions`` each robot's
+        Action code by id; the end poses P, A."""
         _, A, order = self.read_poses()
-        self._set_motors(A, order, drive)
+        self._set_motors(A, order, drive, actions)
         space = self.scalar.space
         for _ in range(substeps):
             pmb.set_space_bodies(space, _MOTOR, self._motor_buf)
@@ -344,7 +346,8 @@ class VectorSensors:
         self._contact_P = P
         return P, A
 
-    def _set_motors(self, A: np.ndarray, order: np.ndarray, drive: tuple[np.ndarray, np.ndarray]) -> None:
+    def _set_motors(self, A: np.ndarray, order: np.ndarray, drive: tuple[np.ndarray, np.ndarray],
+                    actions: np.ndarray) -> None:
         """The velocities of this loop into the motor buffer, one record per body in pymunk's order."""
         sc = self.scalar
         n_rec = len(order)
@@ -356,9 +359,8 @@ class VectorSensors:
         row = np.empty(len(sc.bodies), dtype=np.intp)
         robots = order >= 0
         row[order[robots]] = np.flatnonzero(robots)
-        cmds = sc.commands
         ids = np.fromiter(sc.alive, dtype=np.intp, count=len(sc.alive))
-        act = np.fromiter(map(_ACTION, map(cmds.__getitem__, ids.tolist())), dtype=np.int64, count=len(ids))
+        act = actions[ids]
         speed, omega = drive
         vo, wo = self._motor_vel, self._motor_ang
         fwd = ids[act == Action.FORWARD]

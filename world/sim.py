@@ -365,7 +365,7 @@ class World:
             for src in self.channel.active:
                 linked[src] = {j for j in self.alive if j != src and self.scalar.linked(src, j)}
         else:
-            P, A = self.vector.step(dt, cfg.substeps, (v, w))
+            P, A = self.vector.step(dt, cfg.substeps, (v, w), actions)
             linked = {}
             if self.channel.active:
                 linked = self.vector.links(self.vector.neighbours(P), A, list(self.channel.active))
