@@ -2,12 +2,13 @@
 
     .venv/bin/python bench/scaling.py [--quick] [--json FILE] [--no-zenoh] [--no-world] [--no-colony]
                                       [--scalar-up-to N] [--colony-sizes 1024,10000] [--sim-seconds S]
+    .venv/bin/python bench/scaling.py --profile N     # only: cProfile of the world alone at N robots
 
 Measures, in one run:
   1. zenoh colony vs echo — ticks per second of the full zenoh colony (embedded router, world
      process, N robot processes; phototaxis, seed 1; bench.ticks.colony_run) beside the bare Zenoh
-     lockstep echo at the same N (bench.ticks.echo_run: the colony's message sizes, keys and hops,
-     no world, no brains), N = 2, 8, 32, 64, and their ratio, with the machine's load average at
+     lockstep echo at the same N (bench.ticks.echo_run: the colony's message sizes and keys, the
+     world through a router as in the issue's definition; no world, no brains), N = 2, 8, 32, 64, and their ratio, with the machine's load average at
      each row (the machine may be shared: compare rows of one run). Then one big zenoh colony
      (--big N, default 128 robot processes, at most BIG_TICKS ticks) with the robots' memory:
      VmRSS and Pss summed over the robot processes (bench/robot_cost.py explains the two).
@@ -261,6 +262,32 @@ def render_world(console: Console, rows: list[WorldResult], quick: bool) -> tupl
     return s_wall, s_cpu
 
 
+def profile_world(n: int, warm: int = 10, ticks: int = 20) -> int:
+    """``--profile N``: cProfile of the world alone (senses + step; the fixed policy's commands are
+    made outside the profile) at the bench's density; prints the top functions by own time."""
+    import cProfile
+    import pstats
+
+    cfg = config_for_density(WorldConfig(), n, DENSITY)
+    with long_lived():
+        w = World(cfg, n, np.random.default_rng(1))
+        refreeze()
+        prof = cProfile.Profile()
+        for t in range(warm + ticks):
+            if t == warm:
+                prof.enable()
+            s = w.senses()
+            prof.disable()
+            cmds = {i: policy(i, x, w.tick) for i, x in s.items()}
+            if t >= warm:
+                prof.enable()
+            w.step(cmds)
+        prof.disable()
+    print(f"world alone, N = {n}, {ticks} ticks profiled (cProfile inflates Python-level calls)")
+    pstats.Stats(prof).sort_stats("tottime").print_stats(25)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="shorter runs (a smoke test, noisier numbers)")
@@ -276,7 +303,14 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"robots of the big zenoh colony (default {BIG_N}; 0 = skip it)")
     p.add_argument("--scalar-up-to", type=int, default=256, metavar="N",
                    help="time the scalar reference world for N up to this (default 256; 0 = never)")
+    p.add_argument("--profile", type=int, metavar="N",
+                   help="only profile the world alone at N robots (cProfile of 20 ticks after 10, "
+                        "the 25 most expensive functions by own time) and exit")
     args = p.parse_args(argv)
+    if args.profile is not None:
+        if args.profile < 1:
+            p.error(f"--profile takes a positive number of robots, got {args.profile}")
+        return profile_world(args.profile)
 
     def on_term(*_):
         raise KeyboardInterrupt

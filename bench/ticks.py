@@ -1,10 +1,12 @@
 """Ticks per second of the colony loop on each transport, against a bare Zenoh lockstep echo.
 
     .venv/bin/python bench/ticks.py [--quick] [--json FILE]
+    .venv/bin/python bench/ticks.py --echo-work 0,100,200   # only: the echo with work in its loop
 
 Measures, in one run:
   1. zenoh colony  — the full colony: an embedded router in this process (services.bus.open_router
-     on a free loopback endpoint), a world process and N robot processes, all started by
+     on a free loopback endpoint), a world process (hosting its robots' router, joined to this
+     one) and N robot processes connected to it, all started by
      deploy.launcher (launch -> ZenohColony -> spawn); ticks/s is the run's own figure from
      summary.json (the colony loop only, after every robot joined). N = 2, 8, 32, 64.
   2. inproc colony — services.colony.run_colony with services.inproc.InprocTransport, in this
@@ -477,6 +479,7 @@ def echo_work(works: list[float], json_path: str | None, quick: bool = False) ->
     """``--echo-work``: the echo with a spinning world loop; prints the round trip per tick beside
     the work (tick time minus work), two rounds alternating."""
     console = Console(width=None if sys.stdout.isatty() else 120)
+    load, t0 = os.getloadavg()[0], time.perf_counter()
     t = Table(title="bare echo with work in the world loop (round trip = 1/ticks_per_s - work)")
     for name in ("N", "routing", "work µs", "ticks/s", "round trip µs", "round"):
         t.add_column(name, justify="right")
@@ -494,7 +497,7 @@ def echo_work(works: list[float], json_path: str | None, quick: bool = False) ->
                               style="red" if r.error else None)
     console.print(t)
     if json_path:
-        Path(json_path).write_text(json.dumps({**run_header(quick, 0.0, os.getloadavg()[0]),
+        Path(json_path).write_text(json.dumps({**run_header(quick, time.perf_counter() - t0, load),
                                                "echo_work": rows}, indent=2) + "\n")
     return 1 if any(r["error"] for r in rows) else 0
 
