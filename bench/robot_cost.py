@@ -61,11 +61,15 @@ def measure(n: int = 4, timeout_s: float = 120.0) -> dict:
                                    ["--config", str(Path(d) / "config.toml"), "--connect", endpoint,
                                     "--colony", colony, "--id", str(i), "--state", str(Path(d) / f"r{i}.state")],
                                    Path(d) / f"robot-{i}.log"))
+            # the floor: numpy.random and a Zenoh client session, nothing of pega (bench/zenoh_floor.py)
+            procs.append(spawn("bench.zenoh_floor", ["--connect", endpoint, "--colony", colony, "--id", str(n)],
+                               Path(d) / "floor.log"))
             with cond:
-                if not cond.wait_for(lambda: len(joined) >= n, timeout_s):
-                    raise RuntimeError(f"only {len(joined)} of {n} robots joined in {timeout_s:g} s")
+                if not cond.wait_for(lambda: len(joined) >= n + 1, timeout_s):
+                    raise RuntimeError(f"only {len(joined)} of {n} robots (and the floor) joined in {timeout_s:g} s")
             time.sleep(0.5)  # let the sessions settle before reading memory (a bench, not a test)
-            mem = [memory_kib(p.pid) for p in procs]
+            mem = [memory_kib(p.pid) for p in procs[:n]]
+            floor = memory_kib(procs[n].pid)
         finally:
             stop_all(procs, grace_s=5.0)
             sub.undeclare()
@@ -77,7 +81,8 @@ def measure(n: int = 4, timeout_s: float = 120.0) -> dict:
     return {"robots": n, "startup_s_median": round(statistics.median(startup), 3),
             "startup_s_max": round(max(startup), 3), "spawn_to_all_joined_s": round(max(joined.values()) - started[0], 3),
             **{f"{k}_mib_mean": round(statistics.fmean(mib(k)), 1) for k in ("VmRSS", "RssAnon", "RssFile", "Pss")},
-            "VmRSS_mib_max": round(max(mib("VmRSS")), 1), "Pss_mib_total": round(sum(mib("Pss")), 1)}
+            "VmRSS_mib_max": round(max(mib("VmRSS")), 1), "Pss_mib_total": round(sum(mib("Pss")), 1),
+            **{f"floor_{k}_mib": round(floor[k] / 1024, 1) for k in ("VmRSS", "RssAnon", "RssFile") if k in floor}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
           f"VmRSS {r['VmRSS_mib_mean']:.1f} MiB each (max {r['VmRSS_mib_max']:.1f}), of which shared library "
           f"pages {r['RssFile_mib_mean']:.1f}, private {r['RssAnon_mib_mean']:.1f}; "
           f"Pss {r['Pss_mib_mean']:.1f} MiB each, {r['Pss_mib_total']:.0f} MiB in all")
+    if "floor_VmRSS_mib" in r:
+        print(f"floor (bench/zenoh_floor.py: numpy.random and a Zenoh client session, no pega code): VmRSS "
+              f"{r['floor_VmRSS_mib']:.1f} MiB, of which shared library pages {r.get('floor_RssFile_mib', 0):.1f}, "
+              f"private {r.get('floor_RssAnon_mib', 0):.1f}")
     if args.json:
         Path(args.json).write_text(json.dumps(r, indent=2) + "\n")
     return 0
