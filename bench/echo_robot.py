@@ -3,7 +3,8 @@
 No brain, no decoding: it subscribes to its own sense key, and its callback only puts the
 same act bytes (the size of a real robot's act) on its act key, with congestion control BLOCK,
 as services/robot_node.py does. It declares its liveliness token once ready and exits on
-SIGTERM / SIGINT, closing its session.
+SIGTERM / SIGINT, closing its session. ``serve`` is that skeleton, which bench/zenoh_floor.py
+shares.
 
     python -m bench.echo_robot --connect tcp/127.0.0.1:7447 --colony NAME --id K
 """
@@ -15,34 +16,48 @@ import signal
 import sys
 import threading
 
-from pega.core.interface import Action, Command, Phase
-from pega.services import bus, keys, wire
+from pega.services import bus, keys
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="echo_robot", description=__doc__.splitlines()[0])
-    p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
-    p.add_argument("--colony", required=True)
-    p.add_argument("--id", type=int, required=True)
-    args = p.parse_args(argv)
-    bus.check_endpoint(args.connect)
-    colony = keys.check_colony(args.colony)
-    act = wire.encode_act(args.id, 12345, Command(Action.FORWARD, False, None, Phase.EVALUATE), None)
+def serve(connect: str, colony: str, robot: int, sense_key: str, reply: bytes | None) -> None:
+    """Join the router at ``connect`` as robot ``robot`` of ``colony``: subscribe to ``sense_key``,
+    put ``reply`` (unless None) on the robot's act key for each sample, hold its liveliness token;
+    return on SIGTERM / SIGINT, every declaration undone."""
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())
-    with bus.open_client(args.connect) as session:
-        pub = session.declare_publisher(keys.act(colony, args.id), congestion_control=bus.BLOCK)
+    with bus.open_client(bus.check_endpoint(connect)) as session:
+        pub = session.declare_publisher(keys.act(colony, robot), congestion_control=bus.BLOCK)
 
         def on_sense(_sample) -> None:
-            pub.put(act)
+            pub.put(reply)
 
-        sub = session.declare_subscriber(keys.sense(colony, args.id), on_sense)
-        token = session.liveliness().declare_token(keys.alive(colony, args.id))
+        sub = session.declare_subscriber(sense_key, on_sense if reply is not None else lambda _sample: None)
+        token = session.liveliness().declare_token(keys.alive(colony, robot))
         done.wait()
         token.undeclare()
         sub.undeclare()
         pub.undeclare()
+
+
+def parse(prog: str, description: str, argv: list[str] | None) -> argparse.Namespace:
+    """--connect, --colony and --id, checked."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--colony", required=True)
+    p.add_argument("--id", type=int, required=True)
+    args = p.parse_args(argv)
+    args.colony = keys.check_colony(args.colony)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    from pega.core.interface import Action, Command, Phase
+    from pega.services import wire
+
+    args = parse("echo_robot", __doc__.splitlines()[0], argv)
+    act = wire.encode_act(args.id, 12345, Command(Action.FORWARD, False, None, Phase.EVALUATE), None)
+    serve(args.connect, args.colony, args.id, keys.sense(args.colony, args.id), act)
     return 0
 
 

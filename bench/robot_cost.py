@@ -61,7 +61,7 @@ def measure(n: int = 4, timeout_s: float = 120.0) -> dict:
                                    ["--config", str(Path(d) / "config.toml"), "--connect", endpoint,
                                     "--colony", colony, "--id", str(i), "--state", str(Path(d) / f"r{i}.state")],
                                    Path(d) / f"robot-{i}.log"))
-            # the floor: numpy.random and a Zenoh client session, nothing of pega (bench/zenoh_floor.py)
+            # the floor: numpy.random and a Zenoh client session, no brain, codec or node (bench/zenoh_floor.py)
             procs.append(spawn("bench.zenoh_floor", ["--connect", endpoint, "--colony", colony, "--id", str(n)],
                                Path(d) / "floor.log"))
             with cond:
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
           f"pages {r['RssFile_mib_mean']:.1f}, private {r['RssAnon_mib_mean']:.1f}; "
           f"Pss {r['Pss_mib_mean']:.1f} MiB each, {r['Pss_mib_total']:.0f} MiB in all")
     if "floor_VmRSS_mib" in r:
-        print(f"floor (bench/zenoh_floor.py: numpy.random and a Zenoh client session, no pega code): VmRSS "
+        print(f"floor (bench/zenoh_floor.py: numpy.random and a Zenoh client session; of pega only services.bus and keys): VmRSS "
               f"{r['floor_VmRSS_mib']:.1f} MiB, of which shared library pages {r.get('floor_RssFile_mib', 0):.1f}, "
               f"private {r.get('floor_RssAnon_mib', 0):.1f}")
     if args.json:
