@@ -33,7 +33,7 @@ import zenoh  # noqa: E402
 from pega.deploy.processes import spawn, stop_all  # noqa: E402
 from pega.schemas.config import ColonyConfig, to_toml  # noqa: E402
 from pega.services import bus, keys  # noqa: E402
-from bench.ticks import memory_kib  # noqa: E402  (VmRSS, RssAnon, RssFile, Pss of a PID)
+from bench.cpu import memory_kib  # noqa: E402  (VmRSS, RssAnon, RssFile, Pss of a PID)
 
 
 def measure(n: int = 4, timeout_s: float = 120.0) -> dict:

@@ -56,7 +56,8 @@ from rich.table import Table  # noqa: E402
 
 from bench.colony_inproc import COLONY_N, SIM_SECONDS, colony_bench
 from bench.colony_inproc import render as render_colony  # noqa: E402
-from bench.ticks import ECHO, colony_run, echo_run, run_header  # noqa: E402
+from bench.cpu import run_header  # noqa: E402
+from bench.ticks import ECHO, colony_run, echo_run  # noqa: E402
 from pega.core import protocol  # noqa: E402
 from pega.core.interface import Action, Command, Sense  # noqa: E402
 from pega.world import World, WorldConfig  # noqa: E402

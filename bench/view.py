@@ -43,7 +43,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from bench.ticks import machine_busy_s  # noqa: E402
+from bench.cpu import machine_busy_s  # noqa: E402
 from pega.deploy.view.geometry import ViewOptions  # noqa: E402
 from pega.deploy.view.model import ColonyStats, LiveModel  # noqa: E402
 from pega.deploy.view.render import render, render_live  # noqa: E402
