@@ -36,6 +36,27 @@ def test_bad_arguments_exit_2_with_one_line_naming_them(args, names, tmp_path):
     assert "Traceback" not in res.stderr
 
 
+@pytest.mark.parametrize("extra, names", [
+    (["--listen", "0.0.0.0"], "--listen"),
+    (["--listen", "tcp/127.0.0.1:7448", "--credentials", "CREDS"], "--credentials"),
+])
+def test_pega_world_refuses_a_bad_listen_in_one_line(extra, names, tmp_path):
+    """`pega world --listen` (the router it hosts for its robots) checks its endpoint, and a secure
+    colony's credentials cannot go with it, before any session opens."""
+    from pega.services import bus
+
+    creds = tmp_path / "world.json"
+    bus.write_credentials(creds, "world", "secret")
+    extra = [str(creds) if a == "CREDS" else a for a in extra]
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[run]\nrobots = 2\n")
+    res = pega("world", "--config", str(cfg), "--connect", "tcp/127.0.0.1:7447", "--out", str(tmp_path / "o"),
+               *extra, timeout=60)
+    assert res.returncode == 2, res.stderr
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and names in lines[0] and "Traceback" not in res.stderr, res.stderr
+
+
 @pytest.mark.parametrize("toml, names", [
     ("[run]\nrobots = 0\n", "run.robots"),
     ("[world]\nspeed = 'fast'\n", "world.speed"),
