@@ -60,7 +60,7 @@ class VectorSensors:
     """The vectorised readings, links and motors of one world, with their caches."""
 
     _TRANSIENT = ("_pose_buf", "_motor_buf", "_motor", "_box_tree", "_geo", "_contact_P",
-                  "_id_order", "_ids_sorted", "_fwd_angle", "_fwd_cos", "_fwd_sin")
+                  "_id_order", "_ids_sorted", "_fwd_angle", "_fwd_cos", "_fwd_sin", "_pose_map")
 
     def __init__(self, scalar: ScalarSensors, boxes: list[Box]):
         self.scalar = scalar  # the definitions: the world's state and the exact fallbacks
@@ -108,6 +108,8 @@ class VectorSensors:
         self._contact_P: np.ndarray | None = None  # positions the arbiters describe (end of last step)
         n = len(self.scalar.bodies)  # FORWARD robots' headings with their cos and sin
         self._fwd_angle, self._fwd_cos, self._fwd_sin = np.full(n, np.nan), np.zeros(n), np.zeros(n)
+        # read_poses' map from pymunk's body records to robot ids, kept while the records' ids repeat
+        self._pose_map: tuple | None = None
 
     def forget_contacts(self) -> None:
         """The arbiters no longer describe this path's last step: bumpers ask each_arbiter."""
@@ -122,14 +124,24 @@ class VectorSensors:
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
         fl = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, self._pose_stride)
         n = len(self.scalar.bodies)
-        k = np.minimum(np.searchsorted(self._ids_sorted, ids), max(n - 1, 0))
-        is_robot = (self._ids_sorted[k] == ids) if n else np.zeros(len(ids), bool)
-        order = np.where(is_robot, self._id_order[k] if n else -1, -1)
+        m = self._pose_map  # pymunk lists the bodies in the same order until one changes type
+        if m is None or not np.array_equal(m[0], ids):
+            k = np.minimum(np.searchsorted(self._ids_sorted, ids), max(n - 1, 0))
+            is_robot = (self._ids_sorted[k] == ids) if n else np.zeros(len(ids), bool)
+            order = np.where(is_robot, self._id_order[k] if n else -1, -1)
+            records, rows = np.flatnonzero(is_robot), order[is_robot]
+            gather = None
+            if len(rows) == n:  # every robot has a record: one gather by robot id
+                gather = np.empty(n, dtype=np.intp)
+                gather[rows] = records
+            m = self._pose_map = (ids.copy(), order, records, rows, gather)
+        _, order, records, rows, gather = m
+        if gather is not None:
+            return fl[gather, self._pose_pos:self._pose_pos + 2], fl[gather, self._pose_ang], order
         P = np.empty((n, 2))
         A = np.empty(n)
-        rows = order[is_robot]
-        P[rows] = fl[is_robot, self._pose_pos:self._pose_pos + 2]
-        A[rows] = fl[is_robot, self._pose_ang]
+        P[rows] = fl[records, self._pose_pos:self._pose_pos + 2]
+        A[rows] = fl[records, self._pose_ang]
         return P, A, order
 
     def neighbours(self, P: np.ndarray) -> Neighbours:
@@ -141,8 +153,9 @@ class VectorSensors:
 
     def _alive_mask(self) -> np.ndarray:
         """Which robot ids are alive, as a boolean array by id."""
+        alive = self.scalar.alive
         m = np.zeros(len(self.scalar.bodies), dtype=bool)
-        m[list(self.scalar.alive)] = True
+        m[np.fromiter(alive, dtype=np.intp, count=len(alive))] = True
         return m
 
     def readings(self, ids: list[int]) -> list[list]:
