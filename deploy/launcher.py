@@ -97,7 +97,7 @@ class ZenohColony:
             raise ValueError("--tls needs --secure")
         self.endpoint = connect or listen or bus.free_endpoint("tls" if tls else "tcp")
         self.secrets = None
-        rx = max(bus.ROUTER_RX_THREADS, cfg.run.robots + 4)  # more than the peers that may go silent at once
+        rx = bus.router_rx_threads(cfg.run.robots)
         if secure:  # deploy/security.py: per-run credentials, the router demands them and applies ACL rules
             from . import security
 

@@ -50,6 +50,12 @@ RECONNECT = {"period_init_ms": 200, "period_max_ms": 500, "period_increase_facto
 ROUTER_RX_THREADS = 32
 
 
+def router_rx_threads(robots: int) -> int:
+    """Receive threads for a router that ``robots`` robot sessions use: more than the peers that
+    may go silent at once (``ROUTER_RX_THREADS`` at least)."""
+    return max(ROUTER_RX_THREADS, robots + 4)
+
+
 def config(mode: str, listen: str | None = None, connect: str | None = None,
            lease_ms: int | None = None, user: str | None = None, password: str | None = None,
            connect_timeout_ms: int = 10000, tls: TlsFiles | None = None) -> zenoh.Config:

@@ -84,9 +84,9 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             print(f"pega world: --listen: {exc}", file=sys.stderr)
             return 2
-    rx = max(bus.ROUTER_RX_THREADS, cfg.run.robots + 4)  # as the launcher's router: see bus.ROUTER_RX_THREADS
-    opened = (bus.open_world_router(args.listen, args.connect, rx) if args.listen
-              else bus.open_client(args.connect, credentials=args.credentials))
+        opened = bus.open_world_router(args.listen, args.connect, bus.router_rx_threads(cfg.run.robots))
+    else:
+        opened = bus.open_client(args.connect, credentials=args.credentials)
     with opened as session:
         transport = ZenohTransport(session, colony, cfg.run.robots, get_task(cfg.run.task).layout.n_bits,
                                    act_timeout_s=cfg.run.act_timeout_s)
