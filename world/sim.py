@@ -275,9 +275,9 @@ class World:
                 self._ir_flips(out, u)
             return out
         cols = self.vector.columns(ids)
-        if u is not None:
-            cols[0], cols[1] = noise.ir_flips(self.cfg, u, np.asarray(ids, dtype=np.intp), cols[0], cols[1])
         k = np.asarray(ids, dtype=np.intp)
+        if u is not None:
+            cols[0], cols[1] = noise.ir_flips(self.cfg, u, k, cols[0], cols[1])
         pending = self._ir_pending
         if pending is not None and not np.array_equal(pending[0], k):
             self._flush_ir()  # robots of the older reading that this one does not cover
