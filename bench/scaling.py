@@ -122,15 +122,18 @@ class WorldResult:
         return 100.0 / self.ms if self.ms > 0 else 0.0
 
 
-def time_world(n: int, warm: int, ticks: int, seed: int = 1, scalar: bool = False) -> tuple[World, float, float, float, float]:
+def time_world(n: int, warm: int, ticks: int, seed: int = 1, scalar: bool = False,
+               prof=None) -> tuple[World, float, float, float, float]:
     """Build a constant-density world of n robots, run ``warm`` ticks, then time ``ticks`` ticks:
-    (world, build s, senses ms/tick, step ms/tick, CPU ms/tick of senses + step)."""
+    (world, build s, senses ms/tick, step ms/tick, CPU ms/tick of senses + step). ``prof`` (a
+    cProfile.Profile) is enabled around each timed senses() and step(), not around the policy."""
     cfg = config_for_density(WorldConfig(), n, DENSITY)
     with long_lived():  # the collector as the colony loop tunes it (services.gc_tuning)
-        return _time_world(cfg, n, warm, ticks, seed, scalar)
+        return _time_world(cfg, n, warm, ticks, seed, scalar, prof)
 
 
-def _time_world(cfg, n: int, warm: int, ticks: int, seed: int, scalar: bool) -> tuple[World, float, float, float, float]:
+def _time_world(cfg, n: int, warm: int, ticks: int, seed: int, scalar: bool,
+                prof) -> tuple[World, float, float, float, float]:
     t0 = time.perf_counter()
     w = World(cfg, n, np.random.default_rng(seed))
     build = time.perf_counter() - t0
@@ -141,13 +144,18 @@ def _time_world(cfg, n: int, warm: int, ticks: int, seed: int, scalar: bool) -> 
         s = w.senses()
         w.step({i: policy(i, x, w.tick) for i, x in s.items()})
     t_sense = t_step = cpu = 0.0
+    on, off = (prof.enable, prof.disable) if prof is not None else (_nothing, _nothing)
     for _ in range(ticks):
         c0, t0 = time.process_time(), time.perf_counter()
+        on()
         s = w.senses()
+        off()
         t1, c1 = time.perf_counter(), time.process_time()
         cmds = {i: policy(i, x, w.tick) for i, x in s.items()}
         c2, t2 = time.process_time(), time.perf_counter()
+        on()
         w.step(cmds)
+        off()
         t3, c3 = time.perf_counter(), time.process_time()
         t_sense += t1 - t0
         t_step += t3 - t2
@@ -263,27 +271,19 @@ def render_world(console: Console, rows: list[WorldResult], quick: bool) -> tupl
     return s_wall, s_cpu
 
 
+def _nothing() -> None:
+    """No profiler to switch."""
+
+
 def profile_world(n: int, warm: int = 10, ticks: int = 20) -> int:
-    """``--profile N``: cProfile of the world alone (senses + step; the fixed policy's commands are
-    made outside the profile) at the bench's density; prints the top functions by own time."""
+    """``--profile N``: cProfile of the world alone (``time_world``'s timed senses + step; the fixed
+    policy's commands are made outside the profile) at the bench's density; prints the top
+    functions by own time."""
     import cProfile
     import pstats
 
-    cfg = config_for_density(WorldConfig(), n, DENSITY)
-    with long_lived():
-        w = World(cfg, n, np.random.default_rng(1))
-        refreeze()
-        prof = cProfile.Profile()
-        for t in range(warm + ticks):
-            if t == warm:
-                prof.enable()
-            s = w.senses()
-            prof.disable()
-            cmds = {i: policy(i, x, w.tick) for i, x in s.items()}
-            if t >= warm:
-                prof.enable()
-            w.step(cmds)
-        prof.disable()
+    prof = cProfile.Profile()
+    time_world(n, warm, ticks, prof=prof)
     print(f"world alone, N = {n}, {ticks} ticks profiled (cProfile inflates Python-level calls)")
     pstats.Stats(prof).sort_stats("tottime").print_stats(25)
     return 0
