@@ -5,13 +5,11 @@
     .venv/bin/python bench/scaling.py --profile N     # only: cProfile of the world alone at N robots
 
 Measures, in one run:
-  1. zenoh colony vs echo — ticks per second of the full zenoh colony (embedded router, world
-     process, N robot processes; phototaxis, seed 1; bench.ticks.colony_run) beside the bare Zenoh
-     lockstep echo at the same N (bench.ticks.echo_run: the colony's message sizes and keys, the
-     world through a router as in the issue's definition; no world, no brains), N = 2, 8, 32, 64, and their ratio, with the machine's load average at
-     each row (the machine may be shared: compare rows of one run). Then one big zenoh colony
-     (--big N, default 128 robot processes, at most BIG_TICKS ticks) with the robots' memory:
-     VmRSS and Pss summed over the robot processes (bench/robot_cost.py explains the two).
+  1. zenoh — bench/ticks.py's rows at N = 2, 8, 32, 64: the lean echo (with and without express),
+     `pega run` over zenoh (with and without --express) and the same command inproc, the lockstep
+     limit 1 / (t_echo + t_work) and the colony's share of it. Then one big zenoh colony (--big N,
+     default 128 robot processes: `pega run --density 2`, at most BIG_TICKS ticks) with the robots'
+     memory: VmRSS and Pss summed over the robot processes (bench/robot_cost.py explains the two).
   2. inproc world — World.senses() + World.step() in this process at N = 64 ... 10,000 at
      constant density (2 robots per m²: a square arena of side sqrt(N/2) m, box obstacles at the
      default arena's 3 per 9 m², world.arena.config_for_density). Commands come from a fixed
@@ -28,10 +26,10 @@ Measures, in one run:
      --generations 1 --transport inproc` configures it, cut to --sim-seconds of simulated time
      (bench.colony_inproc), N = 1,024 and 10,000: x real time, CPU per tick, peak RSS.
 
-Targets (issue 12, 2-core machine): zenoh colony >= 0.8x the echo at every N; world >= 5x real
+Targets (issues 12 and 20, 2-core machine): zenoh colony >= 0.9 of its lockstep limit; world >= 5x real
 time at N = 4096 and >= 1.5x at N = 10,000, cost about linear in N; inproc colony >= 20x at
 N = 1024 and >= 1x at N = 10,000. Every process started is stopped
-by PID (bench.ticks does it); loopback only.
+by PID (bench.commands and bench.lean_echo do it); loopback only.
 """
 
 from __future__ import annotations
@@ -57,7 +55,8 @@ from rich.table import Table  # noqa: E402
 from bench.colony_inproc import COLONY_N, SIM_SECONDS, colony_bench
 from bench.colony_inproc import render as render_colony  # noqa: E402
 from bench.cpu import run_header  # noqa: E402
-from bench.ticks import ECHO, colony_run, echo_run  # noqa: E402
+from bench.commands import pega_command  # noqa: E402
+from bench.ticks import measure, render as render_ticks  # noqa: E402
 from pega.core import protocol  # noqa: E402
 from pega.core.interface import Action, Command, Sense  # noqa: E402
 from pega.world import World, WorldConfig  # noqa: E402
@@ -67,7 +66,6 @@ from pega.services.gc_tuning import long_lived, refreeze  # noqa: E402
 ZENOH_N = (2, 8, 32, 64)
 WORLD_N = (64, 256, 1024, 4096, 10000)
 DENSITY = 2.0
-TARGET_RATIO = 0.8
 BIG_N = 128
 BIG_TICKS, BIG_TICKS_QUICK = 600, 200
 # zenoh colony generations per N (each ~400-1000 ticks; N=64 runs at tens of ticks/s)
@@ -208,28 +206,29 @@ def _f(v, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
 
-def render_zenoh(console: Console, rows: list[dict], quick: bool) -> None:
-    t = Table(title=f"zenoh colony vs bare Zenoh lockstep echo ({os.cpu_count()} cores{', --quick' if quick else ''})",
-              caption="colony = router + world process (physics) + N robot processes (brains); echo = transport only")
-    for name in ("N", "gens", "colony ticks/s", "echo ticks/s", "colony / echo", "colony CPU ms/tick\nworld+router",
-                 "colony CPU ms/tick\nrobots (sum)", "others\ncores", "load", "robots RSS\nMiB (sum)",
-                 "robots Pss\nMiB (sum)"):
-        t.add_column(name, justify="right")
-    for r in rows:
-        c, e = r["colony"], r["echo"]
-        q = r["ratio"]
-        mark = "" if q is None else ("green" if q >= TARGET_RATIO else "red")
-        t.add_row(str(r["n"]), _f(c.get("generations"), "d"), _f(c.get("ticks_per_s"), ",.0f"),
-                  _f(e.get("ticks_per_s"), ",.0f"),
-                  "-" if q is None else f"[{mark}]{q:.2f}[/{mark}]",
-                  _f(c.get("world_router_ms_per_tick"), ".2f"), _f(c.get("robots_ms_per_tick"), ".2f"),
-                  _f(c.get("others_cores"), ".2f"), _f(c.get("load"), ".1f"), _f(c.get("robots_rss_mib"), ",.0f"),
-                  _f(c.get("robots_pss_mib"), ",.0f"))
-    console.print(t)
-    for r in rows:
-        for kind in ("colony", "echo"):
-            if r[kind].get("error"):
-                console.print(f"[red]{kind} N={r['n']} failed: {r[kind]['error']}[/red]")
+def render_big(console: Console, r: dict) -> None:
+    """The big zenoh colony's row: ticks/s and its robots' memory."""
+    console.print(f"big zenoh colony N={r['n']} (`pega run --density {DENSITY:g}`, at most {r['max_ticks']} ticks): "
+                  f"{_f(r['run'].get('ticks_per_s'), ',.1f')} ticks/s, robots RSS {_f(r['robots_rss_mib'], ',.0f')} "
+                  f"MiB / Pss {_f(r['robots_pss_mib'], ',.0f')} MiB in all ({r['robot_processes']} processes)"
+                  + (f" [red]{r['error']}[/red]" if r["error"] else ""))
+
+
+def big_colony(n: int, max_ticks: int) -> dict:
+    """`pega run --robots N --density DENSITY --generations 1` capped at ``max_ticks`` (a config
+    file's run.max_ticks), with generous join and orphan waits: N processes start slowly on 2 cores."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="pega-bench-big-") as d:
+        cfg = Path(d) / "big.toml"
+        cfg.write_text(f"[run]\nmax_ticks = {max_ticks}\njoin_timeout_s = 600.0\norphan_timeout_s = 600.0\n")
+        out = Path(d) / "run"
+        r = pega_command(["run", "--config", cfg, "--task", "phototaxis", "--robots", n, "--density", DENSITY,
+                          "--generations", 1, "--seed", 1, "--transport", "zenoh", "--out", out, "--quiet"],
+                         out, robots=n)
+    d = asdict(r)
+    d.pop("records"), d.pop("summary")
+    return d | {"n": n, "max_ticks": max_ticks, "run": r.run}
 
 
 def render_world(console: Console, rows: list[WorldResult], quick: bool) -> tuple[float | None, float | None]:
@@ -324,6 +323,7 @@ def main(argv: list[str] | None = None) -> int:
                       "the cores (see 'others cores'); wall-time figures are inflated[/yellow]")
     t0 = time.perf_counter()
     zenoh_rows: list[dict] = []
+    big: dict | None = None
     world_rows: list[WorldResult] = []
     colony_rows: list = []
     try:
@@ -350,33 +350,20 @@ def main(argv: list[str] | None = None) -> int:
                 colony_rows.append(c)
                 console.log(f"inproc colony N={n}: {c.realtime:.2f}x real time, build {c.build_s:.1f} s")
         if not args.no_zenoh:
-            for n in ZENOH_N:  # the echo right before the colony of the same N: about the same load
-                with console.status(f"zenoh echo N={n} ..."):
-                    e = echo_run(n, echo_s, warm_s)
-                console.log(f"echo N={n}: {e.ticks_per_s:,.0f} ticks/s" + (f" [red]{e.error}[/red]" if e.error else ""))
-                with console.status(f"zenoh colony N={n} ({gens[n]} generations) ..."):
-                    c = colony_run("zenoh", n, gens[n])
-                console.log(f"zenoh colony N={n}: {c.ticks_per_s:,.0f} ticks/s over {c.wall_s:.1f} s"
-                            + (f" [red]{c.error}[/red]" if c.error else ""))
-                ratio = (round(c.ticks_per_s / e.ticks_per_s, 3)
-                         if not c.error and not e.error and e.ticks_per_s else None)
-                zenoh_rows.append({"n": n, "colony": asdict(c), "echo": asdict(e), "ratio": ratio})
+            for n in ZENOH_N:  # bench/ticks.py's row: both echoes, pega run (zenoh, --express, inproc)
+                with console.status(f"zenoh N={n}: echo and pega run ({gens[n]} generations) ..."):
+                    zenoh_rows.append(measure(n, gens[n], echo_s, warm_s))
+                console.log(f"zenoh N={n}: pega run {_f(zenoh_rows[-1]['zenoh']['run'].get('ticks_per_s'), ',.0f')} "
+                            f"ticks/s, share of the lockstep limit {_f(zenoh_rows[-1]['share'], '.2f')}")
             if args.big:
                 cap = BIG_TICKS_QUICK if args.quick else BIG_TICKS
                 with console.status(f"zenoh colony N={args.big} (at most {cap} ticks) ..."):
-                    # the arena at the world bench's density (the default 3 m arena holds ~70
-                    # robots); 128 processes start slowly on 2 cores: generous join/orphan waits
-                    c = colony_run("zenoh", args.big, 1, max_ticks=cap,
-                                   world=config_for_density(WorldConfig(), args.big, DENSITY),
-                                   join_timeout_s=600.0, orphan_timeout_s=600.0)
-                console.log(f"zenoh colony N={args.big}: {c.ticks_per_s:,.1f} ticks/s over {c.wall_s:.1f} s, robots "
-                            f"RSS {_f(c.robots_rss_mib, ',.0f')} MiB / Pss {_f(c.robots_pss_mib, ',.0f')} MiB in all"
-                            + (f" [red]{c.error}[/red]" if c.error else ""))
-                zenoh_rows.append({"n": args.big, "colony": asdict(c), "echo": {}, "ratio": None})
+                    big = big_colony(args.big, cap)
+                render_big(console, big)
     except KeyboardInterrupt:
         console.print("[red]interrupted[/red]")
         if zenoh_rows:
-            render_zenoh(console, zenoh_rows, args.quick)
+            render_ticks(console, zenoh_rows, args.quick)
         if world_rows:
             render_world(console, world_rows, args.quick)
         if colony_rows:
@@ -385,12 +372,9 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - t0
     s_wall = s_cpu = None
     if zenoh_rows:
-        render_zenoh(console, zenoh_rows, args.quick)
-        for r in zenoh_rows:
-            if r["ratio"] is not None:
-                ok = r["ratio"] >= TARGET_RATIO
-                console.print(f"N={r['n']}: colony / {ECHO} = [bold]{r['ratio']:.2f}[/bold] "
-                              f"({'[green]meets[/green]' if ok else '[red]below[/red]'} the target >= {TARGET_RATIO})")
+        render_ticks(console, zenoh_rows, args.quick)
+    if big:
+        render_big(console, big)
     if world_rows:
         s_wall, s_cpu = render_world(console, world_rows, args.quick)
     if colony_rows:
@@ -399,14 +383,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         doc = {
             **run_header(args.quick, total, load),
-            "zenoh": zenoh_rows,
+            "zenoh": zenoh_rows, "big_zenoh_colony": big,
             "world": [asdict(r) | {"ms_per_tick": round(r.ms, 4), "realtime": round(r.realtime, 2)}
                       for r in world_rows],
             "colony_inproc": [asdict(r) for r in colony_rows], "colony_sim_seconds": args.sim_seconds,
             "world_slope_wall": s_wall, "world_slope_cpu": s_cpu, "density": DENSITY,
         }
         Path(args.json).write_text(json.dumps(doc, indent=2, default=str) + "\n")
-    failed = any(r["colony"].get("error") or r["echo"].get("error") for r in zenoh_rows)
+    failed = any(r["errors"] or not r["same_records"] for r in zenoh_rows) or bool(big and big["error"])
     return 1 if failed else 0
 
 

@@ -119,6 +119,7 @@ class LaunchOptions(Options):
     remote_ids: str | None = None
     secure: bool = False
     tls: bool = False
+    express: bool = False  # Zenoh express publishers on the sense and act paths
     view: bool = False
     restart_dead: bool = False
     scheduler: str | None = None  # a Dask scheduler to run on (deploy/cluster.py); None: here

@@ -82,12 +82,13 @@ class ZenohColony:
 
     def __init__(self, cfg: ColonyConfig, out: Path, listen: str | None, connect: str | None, view,
                  lanes: int = 1, remote_ids: frozenset[int] = frozenset(), restart_dead: bool = False,
-                 secure: bool = False, tls: bool = False):
+                 secure: bool = False, tls: bool = False, express: bool = False):
         from pega.services import bus, keys, wire
 
         self.cfg, self.out, self.view, self.lanes = cfg, out, view, lanes
         self.remote_ids = remote_ids
         self.restart_dead = restart_dead
+        self.express = express  # every world and robot process: --express (Zenoh express publishers)
         self.restarts = 0
         self.world_restarts = 0
         self.current_run: dict[int, int] = {}
@@ -153,7 +154,8 @@ class ZenohColony:
         cfg_path = str(self.out / "config.toml")
 
         def common(connect: str) -> list[str]:
-            return ["--config", cfg_path, "--run", str(run), "--connect", connect, "--colony", self.lane_name(lane)]
+            return ["--config", cfg_path, "--run", str(run), "--connect", connect, "--colony", self.lane_name(lane),
+                    *(["--express"] if self.express else [])]
 
         # The world hosts its robots' router (one hop less a message, docs/scaling.md), joined to
         # this one; a secure colony keeps one router, whose ACL names every process.
@@ -302,12 +304,14 @@ def write_summary(cfg: ColonyConfig, out: Path, t0: float, failed: list[int], co
 
 def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: str | None = None,
            jobs: int = 1, view=None, resume: bool = False, remote_ids: frozenset[int] = frozenset(),
-           restart_dead: bool = False, secure: bool = False, tls: bool = False) -> dict:
+           restart_dead: bool = False, secure: bool = False, tls: bool = False, express: bool = False) -> dict:
     """Run every run of ``cfg`` into ``out``; returns the merged summary. Raises KeyboardInterrupt through.
 
     With ``secure`` (zenoh only), the embedded router authenticates every process and applies the
     access-control rules of deploy/security.py; the credentials are in ``out/secrets/``. With ``tls``
     too, it listens only on a ``tls/`` endpoint and every link is mutual TLS (deploy/tls.py).
+    With ``express`` (zenoh only), the sense and act publishers send each message at once instead
+    of batching (Zenoh's express option); the records are the same.
 
     With ``resume``, runs that already finished in ``out`` (same configuration) are not redone,
     the others continue from their last checkpoint (or start again: a run is deterministic, so
@@ -339,7 +343,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
         else:
             lanes = max(1, min(jobs, len(todo)))
             colony = ZenohColony(cfg, out, listen, connect, view, lanes=lanes, remote_ids=remote_ids,
-                                 restart_dead=restart_dead, secure=secure, tls=tls)
+                                 restart_dead=restart_dead, secure=secure, tls=tls, express=express)
 
             def lane_worker(lane: int) -> None:
                 for r in todo[lane::lanes]:

@@ -85,10 +85,12 @@ def run_with_progress(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console
     remote = _remote_ids(cfg, opts)
     if opts.scheduler:
         given = [f"--{k.replace('_', '-')}" for k in ("view", "restart_dead", "remote_ids", "secure", "tls",
-                                                      "listen", "connect") if getattr(opts, k)]
+                                                      "express", "listen", "connect") if getattr(opts, k)]
         if given:
             raise ConfigError(f"--scheduler runs every colony on a worker with its own router; drop {', '.join(given)}")
     check_secure(cfg.run.transport, opts.secure, opts.tls, opts.listen, opts.connect)
+    if opts.express and cfg.run.transport != "zenoh":
+        raise ConfigError("--express needs --transport zenoh (it is an option of the bus's publishers)")
     view = ColonyView(cfg.run.robots, cfg.run.generations, cfg.run.runs, title=cfg.run.task,
                       table=opts.jobs == 1 and not opts.scheduler, width=console.width)
     with ExitStack() as stack:
@@ -118,7 +120,7 @@ def _run(cfg: ColonyConfig, out: Path, opts: LaunchOptions, console, view, remot
             return launch_on(cfg, out, client, opts.scheduler, view, resume=opts.resume is not None), False
         return launch(cfg, out, listen=listen, connect=opts.connect, jobs=opts.jobs, view=view,
                       remote_ids=remote, resume=opts.resume is not None, restart_dead=opts.restart_dead,
-                      secure=opts.secure, tls=opts.tls), False
+                      secure=opts.secure, tls=opts.tls, express=opts.express), False
     except KeyboardInterrupt:
         return json.loads((out / "summary.json").read_text()), True
     finally:

@@ -58,6 +58,9 @@ def _common_run_options(p, runs_default="1") -> None:
     p.add_argument("--tls", action="store_true",
                    help="with --secure: the router listens on a tls/ endpoint and every link is mutual TLS with "
                         "the colony's CA and certificates (made in DIR/secrets/ if missing)")
+    p.add_argument("--express", action="store_true",
+                   help="zenoh: express publishers on the sense and act paths, each message sent at once, "
+                        "never batched (lower latency per tick; the records are the same)")
     p.add_argument("--scheduler", type=scheduler_address, metavar="tcp://HOST:PORT", help=SCHEDULER_HELP)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--listen", type=endpoint, help="embedded router endpoint (default a free loopback port)")

@@ -11,12 +11,15 @@ from pega.schemas.config import ColonyConfig, ConfigError, load
 
 def node_parser(prog: str, description: str) -> argparse.ArgumentParser:
     """A parser with the options every colony process takes: --config, --run, --connect, --colony,
-    --credentials."""
+    --express, --credentials."""
     p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--config", required=True, help="colony config TOML (as written by pega run)")
     p.add_argument("--run", type=int, default=0, help="run index (selects the seed stream)")
     p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--colony", help="colony name (default: the config's)")
+    p.add_argument("--express", action="store_true",
+                   help="Zenoh express publishers on the sense and act paths: each message is sent at once, "
+                        "never batched with others (records unchanged)")
     p.add_argument("--credentials", metavar="FILE",
                    help="usrpwd credentials file (mode 0600) for a secure colony's router (pega run --secure); "
                         "a tls/ --connect uses ca.crt, <user>.crt and <user>.key beside it")

@@ -46,9 +46,11 @@ class RobotNode:
     """The sense -> brain -> act adapter of one robot (Zenoh callbacks call ``on_sense``)."""
 
     def __init__(self, session, colony: str, robot: int, run: int, brain: Brain,
-                 state_path: Path | None = None, resend_last: bool = False, *, robots: int):
+                 state_path: Path | None = None, resend_last: bool = False, *, robots: int,
+                 express: bool = False):
         """``robots``: the colony's size (it decides robot ``robot``'s sense group). ``resend_last``: a restarted robot sends its newest record again with its first act (it
-        may have died between saving its state and sending it; the world drops it if it has it)."""
+        may have died between saving its state and sending it; the world drops it if it has it).
+        ``express``: the act publisher sends each act at once (Zenoh's express option)."""
         self.robot, self.run, self.brain = robot, run, brain
         self.state_path = state_path
         last = getattr(brain, "last_record", None)
@@ -63,7 +65,8 @@ class RobotNode:
         self.wake = threading.Event()  # the main thread's: the run ended or a stop was asked
         self.closed = False
         self.world_gone_since: float | None = time.monotonic()  # not seen yet
-        self.act_pub = session.declare_publisher(keys.act(colony, robot), congestion_control=bus.BLOCK)
+        self.act_pub = session.declare_publisher(keys.act(colony, robot), congestion_control=bus.BLOCK,
+                                              express=express)
         self.status_pub = session.declare_publisher(keys.status(colony, robot), congestion_control=bus.BLOCK)
         self.subs = [
             session.declare_subscriber(keys.senses(colony, keys.sense_group(robot, robots)), self.on_sense),
@@ -207,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     with bus.open_client(args.connect, lease_ms=cfg.run.lease_ms, credentials=args.credentials,
                          connect_timeout_ms=connect_ms) as session:
         node = RobotNode(session, colony, args.id, args.run, brain, args.state, resend_last=args.resume,
-                         robots=cfg.run.robots)
+                         robots=cfg.run.robots, express=args.express)
         stop = threading.Event()
 
         def on_signal(*_) -> None:

@@ -55,10 +55,11 @@ class DropCounter:
 
 
 class ZenohTransport:
-    """Lockstep exchange with robot processes over a Zenoh session."""
+    """Lockstep exchange with robot processes over a Zenoh session (``express``: the sense
+    publishers send each batch at once, never batched with other messages)."""
 
     def __init__(self, session: zenoh.Session, colony: str, robots: int, n_bits: int,
-                 act_timeout_s: float = 5.0):
+                 act_timeout_s: float = 5.0, express: bool = False):
         self.colony, self.n_bits, self.act_timeout_s = colony, n_bits, act_timeout_s
         self.expected = set(range(robots))
         self.robots = robots
@@ -79,7 +80,8 @@ class ZenohTransport:
         self.replies: dict[int, tuple[Command, GenerationRecord | None]] = {}
         self.drops = DropCounter(log)
         self.deadlines_missed = 0
-        self.pubs = {g: session.declare_publisher(keys.senses(colony, g), congestion_control=BLOCK)
+        self.pubs = {g: session.declare_publisher(keys.senses(colony, g), congestion_control=BLOCK,
+                                               express=express)
                      for g in keys.sense_groups(robots)}
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()  # act samples; None: membership changed
         self._subs = [
