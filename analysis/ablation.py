@@ -37,14 +37,15 @@ def cell_row(experiment: str, cell: str, path: Path) -> tuple[dict, np.ndarray, 
            "generations": s["generations"], "first5_mean": s["first5_mean"], "last5_mean": s["last5_mean"],
            "k": s["k"], "wilcoxon_p": s["wilcoxon_p"], "improved_runs": s["improved_runs"],
            "final_best_mean": s["final_best_mean"], "majority": s["majority"],
-           "paper_matches": hits, "paper_rows": rows, **reeval_columns(path)}
+           "paper_matches": hits, "paper_rows": rows, **reeval_columns(path, reeval.final_best(data)[0])}
     return row, np.nanmean(data.fitness(), axis=0), np.nanmean(data.fitness("best_fitness"), axis=0)
 
 
-def reeval_columns(path: Path) -> dict:
+def reeval_columns(path: Path, strings=None) -> dict:
     """The cell's re-evaluation (``pega reeval``): best and random strings' means, the one-sided
-    p of best > random, and the recorded best minus its re-evaluation; all None before one ran."""
-    c = reeval.load(path)
+    p of best > random, and the recorded best minus its re-evaluation; all None before one ran
+    (``strings``: the cell's final best strings, if loaded, as reeval.load takes them)."""
+    c = reeval.load(path, strings)
     if c is None:
         return {"reeval_best": None, "reeval_random": None, "reeval_p": None, "reeval_gap": None}
     gap = None if c.recorded_mean is None else c.recorded_mean - c.best.mean

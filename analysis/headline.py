@@ -29,9 +29,10 @@ def first_runs(data: RunData, k: int | None) -> RunData:
 
 
 def _reeval_subset(data: RunData, k: int | None) -> reeval.Comparison | None:
-    """The re-evaluation of the final best strings of runs 0..k-1, against the same random strings."""
+    """The re-evaluation of the final best strings of runs 0..k-1, against the same random strings
+    (None: none, or one of other final best strings than ``data``'s, as reeval.load)."""
     path = data.path / reeval.FILE
-    if not path.exists():
+    if reeval.load(data.path, reeval.final_best(data)[0]) is None:
         return None
     spec = json.loads(path.read_text())
     keys = sorted({(r["run"], r["robot"]) for r in data.records})

@@ -173,17 +173,20 @@ def settings(run_dir: str | Path) -> dict | None:
         return None
 
 
-def load(run_dir: str | Path) -> Comparison | None:
+def load(run_dir: str | Path, strings: Sequence[str] | None = None) -> Comparison | None:
     """The comparison from <run_dir>/reeval.json (written by the re-evaluation harness), or None
     when there is no such file, or when it measured other final best strings than the run's
-    records now hold (the run was redone since); ValueError when it is malformed."""
+    records now hold (the run was redone since; ``strings``: those final best strings, as
+    ``final_best`` gives them, when the caller has the records loaded already; else they are read
+    again); ValueError when it is malformed."""
     path = Path(run_dir) / FILE
     if not path.exists():
         return None
     try:
         spec = json.loads(path.read_text())
         key = (spec.get("settings") or {}).get("strings")
-        if key is not None and key != _records_key(Path(run_dir)):
+        now = strings_key(strings) if strings is not None else _records_key(Path(run_dir))
+        if key is not None and key != now:
             return None
         return compare(spec["best"], spec["random"], spec.get("recorded"))
     except (KeyError, TypeError, ValueError) as exc:  # JSONDecodeError is a ValueError

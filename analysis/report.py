@@ -38,7 +38,7 @@ def summarise(data: RunData) -> dict:
     final = data.final_best()
     table = tables.association_counts(layout, final, decode)
     matched, rows = tables.paper_matches(layout, table, data.cfg.run.task)
-    comparison = reeval.load(data.path)
+    comparison = reeval.load(data.path, reeval.final_best(data)[0])
     return {
         "task": data.cfg.run.task, "arena": data.cfg.world.arena, "runs": len(data.runs),
         "robots": data.cfg.run.robots, "generations": data.generations,

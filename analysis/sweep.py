@@ -200,7 +200,7 @@ def _write_sweep_report(path: Path, threshold: float | None) -> dict:
         mean, half = _ci(curves[(m, n)])
         t, it = table.get((m, n), {}), inter[(m, n)]
         sp = speed.get((m, n))
-        again = reeval.load(c.path)
+        again = reeval.load(c.path, reeval.final_best(c)[0])
         row = {"method": m, "size": n, "final_mean": float(mean[-1]), "final_ci": float(half[-1]),
                **t, "speedup": sp, **it, "reeval": again.to_dict() if again else None}
         rows.append(row)

@@ -7,6 +7,14 @@ from pathlib import Path
 from pega.deploy.cli_types import AblateOptions, LandscapeOptions, ReevalOptions, nonneg_int, positive_int
 
 
+def _work_args(p, jobs: str, out: str, force: str) -> None:
+    """--jobs (``jobs``, default 2), --out (``out``, required), --force (``force``) and --quiet."""
+    p.add_argument("--jobs", type=positive_int, default=2, help=f"{jobs} (default 2: both cores)")
+    p.add_argument("--out", type=Path, required=True, help=out)
+    p.add_argument("--force", action="store_true", help=force)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def add_parsers(sub) -> None:
     """Add `landscape` and `ablate` to the subparsers ``sub``."""
     from .experiments import ALL
@@ -26,10 +34,7 @@ def add_parsers(sub) -> None:
     la.add_argument("--start", choices=("random", "after-exchange", "both"), default="random",
                     help="random: each episode is generation 0 of its own run; after-exchange: generations "
                          "1..K of one run, each starting where an exchange left the robots (default random)")
-    la.add_argument("--jobs", type=positive_int, default=2, help="worker processes (default 2: both cores)")
-    la.add_argument("--out", type=Path, required=True, help="the landscape directory")
-    la.add_argument("--force", action="store_true", help="redo a landscape of other arguments in --out")
-    la.add_argument("--quiet", action="store_true", help="no progress bar")
+    _work_args(la, "worker processes", "the landscape directory", "redo a landscape of other arguments in --out")
     la.set_defaults(func=cmd_landscape)
 
     ab = sub.add_parser(
@@ -44,10 +49,7 @@ def add_parsers(sub) -> None:
     ab.add_argument("--runs", type=positive_int, help="runs per cell (default: the experiment file's, 10)")
     ab.add_argument("--generations", type=positive_int, help="generations (default: the experiment file's)")
     ab.add_argument("--seed", type=nonneg_int, help="seed of the first run (default: the experiment file's)")
-    ab.add_argument("--jobs", type=positive_int, default=2, help="runs at once (default 2: both cores)")
-    ab.add_argument("--out", type=Path, required=True, help="the ablation directory")
-    ab.add_argument("--force", action="store_true", help="redo every cell, even finished ones of other arguments")
-    ab.add_argument("--quiet", action="store_true", help="no progress bar")
+    _work_args(ab, "runs at once", "the ablation directory", "redo every cell, even finished ones of other arguments")
     ab.set_defaults(func=cmd_ablate)
 
     re = sub.add_parser(
