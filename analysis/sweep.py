@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 
 from pega.schemas.atomic import write_json_atomic, write_text_atomic  # noqa: E402
 
-from . import reeval  # noqa: E402
+from . import reeval, sweep_compare  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402
 
 
@@ -65,6 +65,13 @@ def _ci(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mean = np.nanmean(curves, axis=0)
     half = 1.96 * np.nanstd(curves, axis=0, ddof=1) / np.sqrt(np.maximum(n, 1)) if curves.shape[0] > 1 else 0 * mean
     return mean, half
+
+
+def _again_cell(method: str, size: int, data: RunData) -> sweep_compare.Cell:
+    """The cell's re-evaluation samples (its reeval.json) grouped by run."""
+    spec = json.loads((data.path / reeval.FILE).read_text())
+    keys = sorted({(r["run"], r["robot"]) for r in data.records})
+    return sweep_compare.cell(method, size, spec["best"], [run for run, _ in keys], spec["random"])
 
 
 def write_sweep_report(path: str | Path, threshold: float | None = None) -> dict:
@@ -196,11 +203,14 @@ def _write_sweep_report(path: Path, threshold: float | None) -> dict:
              "median minutes | speedup | collisions/robot-min | crosstalk/robot-min | mean seek s | exchanges |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = []
+    again_cells: dict[tuple[str, int], sweep_compare.Cell] = {}
     for (m, n), c in sorted(cells.items(), key=lambda kv: (methods.index(kv[0][0]), kv[0][1])):
         mean, half = _ci(curves[(m, n)])
         t, it = table.get((m, n), {}), inter[(m, n)]
         sp = speed.get((m, n))
         again = reeval.load(c.path, reeval.final_best(c)[0])
+        if again is not None:
+            again_cells[(m, n)] = _again_cell(m, n, c)
         row = {"method": m, "size": n, "final_mean": float(mean[-1]), "final_ci": float(half[-1]),
                **t, "speedup": sp, **it, "reeval": again.to_dict() if again else None}
         rows.append(row)
@@ -211,9 +221,20 @@ def _write_sweep_report(path: Path, threshold: float | None) -> dict:
                 _num(it["crosstalk_per_robot_min"], ".2f"), _num(it["mean_seek_s"], ".1f"),
                 _num(it["exchange_rate"], ".2f")]
         lines.append("| " + " | ".join(cols) + " |")
+    compared = sweep_compare.compare(again_cells) if again_cells else []
+    if compared:
+        sweep_compare.plot(compared, methods, out / "reeval.png")
+        ref = sweep_compare.REFERENCE
+        lines[6:6] = ["## The headline: final best strings re-evaluated, the run as the unit", "",
+                      f"Each run's mean over its robots, then mean ± 95 % CI over runs; each method against "
+                      f"{ref} at the same size by a two-sided Mann–Whitney U test over runs, Holm-corrected "
+                      f"over all {sum(r['verdict'] is not None for r in compared)} comparisons "
+                      "(analysis/sweep_compare.py).", "",
+                      *sweep_compare.answers(compared), "", *sweep_compare.markdown(compared), "",
+                      "![re-evaluated best strings](reeval.png)", "", "## Every cell", ""]
     lines += ["", "![learning](learning.png)", "", "![time to threshold](time_to_threshold.png) "
               "![speedup](speedup.png)", "", "![interference](interference.png)", ""]
     write_text_atomic(out / "summary.md", "\n".join(lines))
-    summary = {"spec": spec, "threshold": threshold, "budget_min": budget, "cells": rows}
+    summary = {"spec": spec, "threshold": threshold, "budget_min": budget, "cells": rows, "compared": compared}
     write_json_atomic(out / "summary.json", summary, default=lambda x: None)
     return summary
