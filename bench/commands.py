@@ -40,6 +40,7 @@ class CommandResult:
     robots_rss_mib: float | None = None
     robots_pss_mib: float | None = None
     robot_processes: int = 0
+    forks_pss_mib: float | None = None  # the robots' fork server (services/robot_forks.py), if any
     records: str = ""  # generations.jsonl without the pid fields (compare transports with it)
     error: str | None = None
 
@@ -80,11 +81,36 @@ def _descendants(root: int) -> list[tuple[int, str]]:
     return out
 
 
+def robot_pids(root: int) -> list[int]:
+    """The robot processes below ``root``: started as ``services.robot_node``, or forked by a
+    fork server (services/robot_forks.py: they carry its command line, so the children of the
+    server, not the server)."""
+    desc = _descendants(root)
+    servers = fork_servers(desc)
+    return sorted(pid for pid, c in desc if "pega.services.robot_node" in c
+                  or ("pega.services.robot_forks" in c and pid not in servers))
+
+
+def fork_servers(desc: list[tuple[int, str]]) -> set[int]:
+    """The fork servers among ``desc`` (a robot_forks process whose parent is not one)."""
+    forks = {pid for pid, c in desc if "pega.services.robot_forks" in c}
+    return {pid for pid in forks if _ppid(pid) not in forks}
+
+
+def _ppid(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            return int(f.read().rsplit(b")", 1)[1].split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def _watch_memory(proc: subprocess.Popen, robots: int, res: CommandResult, stop: threading.Event) -> None:
     """Sample the robot processes' memory once all ``robots`` are up (the last such sample wins)."""
     while not stop.wait(1.0):
         try:
-            found = [pid for pid, c in _descendants(proc.pid) if "pega.services.robot_node" in c]
+            found = robot_pids(proc.pid)
+            servers = fork_servers(_descendants(proc.pid))
         except OSError:
             continue
         if robots and len(found) >= robots:
@@ -93,6 +119,7 @@ def _watch_memory(proc: subprocess.Popen, robots: int, res: CommandResult, stop:
                 res.robot_processes = len(mem)
                 res.robots_rss_mib = round(sum(m.get("VmRSS", 0) for m in mem) / 1024, 1)
                 res.robots_pss_mib = round(sum(m.get("Pss", 0) for m in mem) / 1024, 1)
+                res.forks_pss_mib = round(sum(memory_kib(pid).get("Pss", 0) for pid in servers) / 1024, 1) or None
 
 
 def pega_command(args: list, out: Path, robots: int = 0, timeout_s: float = 1800.0) -> CommandResult:

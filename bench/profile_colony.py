@@ -35,7 +35,7 @@ if str(ROOT) not in sys.path:  # run as a script: make the bench package importa
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from bench.commands import _descendants, pega_exe  # noqa: E402
+from bench.commands import _descendants, pega_exe, robot_pids  # noqa: E402
 
 #: (stage, substrings of a frame "function (file:line)"), first match from the innermost frame out.
 STAGES = (
@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             while time.monotonic() < deadline:
                 kids = _descendants(proc.pid)
                 world = [pid for pid, c in kids if "pega.services.world_node" in c]
-                robots = sorted(pid for pid, c in kids if "pega.services.robot_node" in c)
+                robots = robot_pids(proc.pid)
                 if world and len(robots) >= args.robots:
                     break
                 if proc.poll() is not None:

@@ -19,7 +19,8 @@ Then the lockstep limit 1 / (t_echo + t_work) (a tick is one bus round trip plus
 the brains' work, which cannot overlap it) and the colony's share of it, with and without express.
 "same" says whether the three runs' records are identical (they must be). "others" is the CPU, in
 cores, that other processes of the machine used during the zenoh run: above ~0.2 the row is
-disturbed. "robot MiB" is the Pss of one robot process (sampled during the zenoh run).
+disturbed. "robot MiB" is the Pss of one robot process, the fork server's share included
+(sampled during the zenoh run: (robots' Pss + the server's) / N).
 """
 
 from __future__ import annotations
@@ -78,7 +79,9 @@ def measure(n: int, generations: int, echo_s: float, warm_s: float) -> dict:
         "share": round(tps["zenoh"] / lim, 3) if lim and tps["zenoh"] else None,
         "share_express": round(tps["express"] / lim_x, 3) if lim_x and tps["express"] else None,
         "same_records": bool(c.records) and c.records == cx.records == w.records,
-        "robot_pss_mib": round(c.robots_pss_mib / c.robot_processes, 1) if c.robot_processes else None,
+        # with the fork server's share: (robots' Pss + the server's) / N
+        "robot_pss_mib": round((c.robots_pss_mib + (c.forks_pss_mib or 0)) / c.robot_processes, 1)
+        if c.robot_processes else None,
         "load": round(os.getloadavg()[0], 2),
         "errors": [x for x in (e.error, ex.error, c.error, cx.error, w.error) if x],
     }

@@ -28,6 +28,7 @@ from pega.schemas.atomic import write_json_atomic, write_text_atomic
 from pega.services.records import CHECKPOINT, merge_runs, read_checkpoint, robot_checkpoint_path, run_dir
 from pega.services.listener import ColonyListener
 
+from .forks import RobotStarter
 from .processes import PIDS, reap_orphans, spawn, stop_all
 
 def run_inproc_one(cfg_toml: str, run: int, out: str, view=None, resume: bool = False) -> dict:
@@ -129,6 +130,7 @@ class ZenohColony:
         self.running: dict[int, tuple[subprocess.Popen, list[subprocess.Popen]]] = {}
         self._common: dict[int, list[str]] = {}
         self.procs: list[subprocess.Popen] = []
+        self.starter = RobotStarter(out, out / "logs")  # robots forked from one loaded image (deploy/forks.py)
         self._lock = threading.Lock()
 
     def credentials_args(self, robot: int | None = None) -> list[str]:
@@ -191,13 +193,14 @@ class ZenohColony:
             args.append("--resume")
         if from_tick is not None:
             args += ["--from-checkpoint", str(from_tick)]
-        p = spawn("pega.services.robot_node", args, self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log")
+        log = self.out / "logs" / f"robot-{robot:03d}-{run:03d}.log"
+        p = self.starter.start(args, log)
         p.robot_id = robot
         return p
 
     def _refresh_procs(self) -> None:
         self.procs = [p for w, rs in self.running.values() for p in (w, *rs)]
-        write_json_atomic(self.out / PIDS, [p.pid for p in self.procs])
+        write_json_atomic(self.out / PIDS, [p.pid for p in self.procs] + self.starter.pids())
 
     def _restart_crashed(self, lane: int) -> None:
         """--restart-dead: start again, from its state file, every robot process that crashed."""
@@ -246,6 +249,7 @@ class ZenohColony:
     def close(self) -> None:
         self.finished = True
         stop_all(self.procs)
+        self.starter.close()
         for listener in self.listeners:
             listener.close()
         for s in self.subs:

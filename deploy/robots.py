@@ -10,6 +10,7 @@ robot-K.json for each id run here (copied from the world host's DIR/secrets/); w
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 from pathlib import Path
@@ -75,7 +76,8 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
     from pega.services import bus
     from pega.schemas.config import from_dict
 
-    from .processes import spawn, stop_all
+    from .forks import RobotStarter
+    from .processes import stop_all
 
     import tomllib
 
@@ -83,7 +85,9 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
     # a secure colony: the configuration is queried as the first of our robots
     query_as = credentials_for(credentials_dir, 0 if ids_text == "all" else parse_ids(ids_text)[0], connect)
     workdir = Path(tempfile.mkdtemp(prefix="pega-robots-"))
-    with bus.open_client(connect, credentials=query_as[1] if query_as else None) as session:
+    starter = RobotStarter(workdir, workdir)  # robots forked from one loaded image (deploy/forks.py)
+    with bus.open_client(connect, credentials=query_as[1] if query_as else None) as session, \
+            contextlib.closing(starter):
         while True:
             info = query_config(session, colony)
             now = time.monotonic()
@@ -109,10 +113,9 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
             run = info["run"]
             log(f"run {run}: starting robots {ids_text} of colony {colony}")
             creds = {i: credentials_for(credentials_dir, i, connect) for i in ids}
-            procs = [spawn("pega.services.robot_node", ["--config", str(cfg_path), "--run", str(run), "--connect",
-                                                   connect, "--colony", colony, "--id", str(i),
-                                                   *creds[i]],
-                           workdir / f"robot-{i:03d}-{run:03d}.log") for i in ids]
+            procs = [starter.start(["--config", str(cfg_path), "--run", str(run), "--connect", connect, "--colony",
+                                    colony, "--id", str(i), *creds[i]], workdir / f"robot-{i:03d}-{run:03d}.log")
+                     for i in ids]
             try:
                 for p in procs:
                     p.wait()
