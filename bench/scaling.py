@@ -8,7 +8,7 @@ Measures, in one run:
   1. zenoh — bench/ticks.py's rows at N = 2, 8, 32, 64: the lean echo (with and without express),
      `pega run` over zenoh (with and without --express) and the same command inproc, the lockstep
      limit 1 / (t_echo + t_work) and the colony's share of it. Then one big zenoh colony (--big N,
-     default 128 robot processes: `pega run --density 2`, at most BIG_TICKS ticks) with the robots'
+     default 256 robot processes: `pega run --density 2`, at most BIG_TICKS ticks) with the robots'
      memory: VmRSS and Pss summed over the robot processes (bench/robot_cost.py explains the two).
   2. inproc world — World.senses() + World.step() in this process at N = 64 ... 10,000 at
      constant density (2 robots per m²: a square arena of side sqrt(N/2) m, box obstacles at the
@@ -66,7 +66,7 @@ from pega.services.gc_tuning import long_lived, refreeze  # noqa: E402
 ZENOH_N = (2, 8, 32, 64)
 WORLD_N = (64, 256, 1024, 4096, 10000)
 DENSITY = 2.0
-BIG_N = 128
+BIG_N = 256  # issue 20 item 5: a 256-robot Zenoh colony on this machine
 BIG_TICKS, BIG_TICKS_QUICK = 600, 200
 # zenoh colony generations per N (each ~400-1000 ticks; N=64 runs at tens of ticks/s)
 GENERATIONS = {2: 20, 8: 6, 32: 2, 64: 1}
@@ -216,12 +216,14 @@ def render_big(console: Console, r: dict) -> None:
 
 def big_colony(n: int, max_ticks: int) -> dict:
     """`pega run --robots N --density DENSITY --generations 1` capped at ``max_ticks`` (a config
-    file's run.max_ticks), with generous join and orphan waits: N processes start slowly on 2 cores."""
+    file's run.sim_minutes), with generous join and orphan waits: N processes start slowly on 2 cores."""
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="pega-bench-big-") as d:
         cfg = Path(d) / "big.toml"
-        cfg.write_text(f"[run]\nmax_ticks = {max_ticks}\njoin_timeout_s = 600.0\norphan_timeout_s = 600.0\n")
+        # a simulated-time budget of max_ticks ticks (0.1 s each): a run that ends on it ends well
+        cfg.write_text(f"[run]\nsim_minutes = {max_ticks * 0.1 / 60!r}\njoin_timeout_s = 600.0\n"
+                       "orphan_timeout_s = 600.0\n")
         out = Path(d) / "run"
         r = pega_command(["run", "--config", cfg, "--task", "phototaxis", "--robots", n, "--density", DENSITY,
                           "--generations", 1, "--seed", 1, "--transport", "zenoh", "--out", out, "--quiet"],
