@@ -9,13 +9,14 @@ records on any of them.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from typing import Protocol
 
 import numpy as np
 
-from pega.core.interface import Command, GenerationRecord, Phase, Sense
+from pega.core.interface import PHASE_NAMES, Command, GenerationRecord, Phase, Sense
 from pega.core.seeds import world_rng
 from pega.world import World
 from pega.schemas.messages import RobotRow
@@ -84,6 +85,9 @@ class ColonyResult:
     channel: dict
     transport: dict
     sensor_faults: dict
+    #: Wall time and ticks by the phase most of the robots were in at each tick (evaluate, seek,
+    #: exchange, done): where a run's wall time goes, for benchmarks; records never depend on it.
+    phases: dict
 
 
 @long_lived()
@@ -136,6 +140,8 @@ def run_colony(
     t0 = time.perf_counter()
     next_state = t0
     end = "done"
+    phase_wall, phase_ticks = [0.0] * len(PHASE_NAMES), [0] * len(PHASE_NAMES)
+    t_tick = t0
     while True:
         for rid in transport.take_dead():
             world.kill(rid)
@@ -187,6 +193,13 @@ def run_colony(
             if cmd.phase == Phase.DONE:
                 finished.add(rid)
         world.step(commands)
+        if commands:
+            counts = Counter(c.phase for c in commands.values())
+            major = max(counts, key=counts.__getitem__)
+            now = time.perf_counter()
+            phase_wall[major] += now - t_tick
+            phase_ticks[major] += 1
+            t_tick = now
         if on_state is not None and time.perf_counter() >= next_state:
             next_state = time.perf_counter() + state_every
             on_state(_state(world, run, t0, finished, transport))
@@ -206,6 +219,8 @@ def run_colony(
         final_best_mean=float(np.mean(list(best.values()))) if best else None,
         world=asdict(world.stats), channel=asdict(world.channel.stats), transport=transport.counters(),
         sensor_faults={str(k): [str(f) for f in v] for k, v in faults_by_robot(cfg.world.sensor_faults).items()},
+        phases={PHASE_NAMES[p]: {"ticks": phase_ticks[p], "wall_s": round(phase_wall[p], 3)}
+                for p in range(len(PHASE_NAMES)) if phase_ticks[p]},
     )
 
 
