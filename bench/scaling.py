@@ -22,13 +22,14 @@ Measures, in one run:
      one robot at a time, as before the vectorised path: World.scalar_max set above N) is timed
      for N <= --scalar-up-to (default 256; it is quadratic, ~50 s per tick at N=4096). Memory:
      the process's resident set with the world built and run (RSS) and its peak so far.
-  3. inproc colony — a whole learning colony (world and brains) as `pega sweep --sizes N --runs 1
-     --generations 1 --transport inproc` configures it, cut to --sim-seconds of simulated time
-     (bench.colony_inproc), N = 1,024 and 10,000: x real time, CPU per tick, peak RSS.
+  3. inproc colony — a whole learning colony (world and brains) as the user runs it: `pega sweep
+     --sizes N --runs 1 --generations G --transport inproc` (bench/sweep_speed.py), whole
+     generations (evaluation, seeking, exchange), N = 1,024 and 10,000: x real time, each phase's
+     share of the wall time, the cores the command kept busy.
 
 Targets (issues 12 and 20, 2-core machine): zenoh colony >= 0.9 of its lockstep limit; world >= 5x real
-time at N = 4096 and >= 1.5x at N = 10,000, cost about linear in N; inproc colony >= 20x at
-N = 1024 and >= 1x at N = 10,000. Every process started is stopped
+time at N = 4096 and >= 3x at N = 10,000 (one core), cost about linear in N; the learning colony
+(pega sweep) >= 20x at N = 1024 and >= 2x at N = 10,000. Every process started is stopped
 by PID (bench.commands and bench.lean_echo do it); loopback only.
 """
 
@@ -52,8 +53,8 @@ import numpy as np  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from bench.colony_inproc import COLONY_N, SIM_SECONDS, colony_bench
-from bench.colony_inproc import render as render_colony  # noqa: E402
+from bench.sweep_speed import render as render_colony  # noqa: E402
+from bench.sweep_speed import sweep_speed  # noqa: E402
 from bench.cpu import run_header  # noqa: E402
 from bench.commands import pega_command  # noqa: E402
 from bench.ticks import measure, render as render_ticks  # noqa: E402
@@ -297,10 +298,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-zenoh", action="store_true", help="skip the zenoh colony and echo runs")
     p.add_argument("--no-world", action="store_true", help="skip the inproc world runs")
     p.add_argument("--no-colony", action="store_true", help="skip the inproc learning colony runs")
-    p.add_argument("--colony-sizes", default=",".join(map(str, COLONY_N)), metavar="N,N",
+    p.add_argument("--colony-sizes", default="1024,10000", metavar="N,N",
                    help="inproc colony sizes (default 1024,10000)")
-    p.add_argument("--sim-seconds", type=float, default=SIM_SECONDS, metavar="S",
-                   help=f"simulated seconds of each inproc colony run (default {SIM_SECONDS:g})")
+    p.add_argument("--colony-generations", type=int, default=1, metavar="G",
+                   help="whole generations of each inproc colony run (`pega sweep --generations G`; default 1)")
     p.add_argument("--big", type=int, default=BIG_N, metavar="N",
                    help=f"robots of the big zenoh colony (default {BIG_N}; 0 = skip it)")
     p.add_argument("--scalar-up-to", type=int, default=256, metavar="N",
@@ -330,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
     colony_rows: list = []
     try:
         colony_n = sorted(int(x) for x in args.colony_sizes.split(",") if x.strip())
-        if not colony_n or min(colony_n) < 1 or not args.sim_seconds > 0:
+        if not colony_n or min(colony_n) < 1 or args.colony_generations < 1:
             raise ValueError
     except ValueError:
         print("--colony-sizes must be positive integers and --sim-seconds > 0", file=sys.stderr)
@@ -347,10 +348,10 @@ def main(argv: list[str] | None = None) -> int:
                             + (f", scalar {r.scalar_ms:.1f} ms/tick" if r.scalar_ms else ""))
         if not args.no_colony:
             for n in colony_n:
-                with console.status(f"inproc colony N={n} ({args.sim_seconds:g} simulated s) ..."):
-                    c = colony_bench(n, "split", args.sim_seconds)
+                with console.status(f"pega sweep N={n} ({args.colony_generations} generations) ..."):
+                    c = sweep_speed(n, args.colony_generations)
                 colony_rows.append(c)
-                console.log(f"inproc colony N={n}: {c.realtime:.2f}x real time, build {c.build_s:.1f} s")
+                console.log(f"pega sweep N={n}: {c['realtime']}x real time, command {c['cmd_wall_s']} s")
         if not args.no_zenoh:
             for n in ZENOH_N:  # bench/ticks.py's row: both echoes, pega run (zenoh, --express, inproc)
                 with console.status(f"zenoh N={n}: echo and pega run ({gens[n]} generations) ..."):
@@ -369,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
         if world_rows:
             render_world(console, world_rows, args.quick)
         if colony_rows:
-            render_colony(console, colony_rows, args.sim_seconds)
+            render_colony(console, colony_rows)
         return 130
     total = time.perf_counter() - t0
     s_wall = s_cpu = None
@@ -380,7 +381,7 @@ def main(argv: list[str] | None = None) -> int:
     if world_rows:
         s_wall, s_cpu = render_world(console, world_rows, args.quick)
     if colony_rows:
-        render_colony(console, colony_rows, args.sim_seconds)
+        render_colony(console, colony_rows)
     console.print(f"bench wall time {total:.0f} s")
     if args.json:
         doc = {
@@ -388,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
             "zenoh": zenoh_rows, "big_zenoh_colony": big,
             "world": [asdict(r) | {"ms_per_tick": round(r.ms, 4), "realtime": round(r.realtime, 2)}
                       for r in world_rows],
-            "colony_inproc": [asdict(r) for r in colony_rows], "colony_sim_seconds": args.sim_seconds,
+            "colony_inproc": colony_rows, "colony_generations": args.colony_generations,
             "world_slope_wall": s_wall, "world_slope_cpu": s_cpu, "density": DENSITY,
         }
         Path(args.json).write_text(json.dumps(doc, indent=2, default=str) + "\n")

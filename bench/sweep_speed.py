@@ -73,6 +73,15 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(sweep_speed(n, args.generations))
         console.log(f"N={n}: {rows[-1]['realtime']}x real time" + (f" [red]{rows[-1]['error']}[/red]"
                                                                    if rows[-1]["error"] else ""))
+    render(console, rows)
+    if args.json:
+        Path(args.json).write_text(json.dumps({**run_header(False, time.perf_counter() - t0, load),
+                                               "commit": _commit(), "rows": rows}, indent=2) + "\n")
+    return 1 if any(r["error"] for r in rows) else 0
+
+
+def render(console: Console, rows: list[dict]) -> None:
+    """The table of ``sweep_speed`` rows."""
     t = Table(title=f"pega sweep, whole generations ({os.cpu_count()} cores)")
     for name in ("N", "gens", "ticks", "sim s", "loop s", "× real time", "target", "evaluate", "seek", "exchange",
                  "cores", "cmd s", "others", "load"):
@@ -87,10 +96,6 @@ def main(argv: list[str] | None = None) -> int:
                   style="red" if r["error"] else None)
     console.print(t)
     console.print("phase columns: share of the loop's wall time (ms per tick of that phase)")
-    if args.json:
-        Path(args.json).write_text(json.dumps({**run_header(False, time.perf_counter() - t0, load),
-                                               "commit": _commit(), "rows": rows}, indent=2) + "\n")
-    return 1 if any(r["error"] for r in rows) else 0
 
 
 if __name__ == "__main__":
