@@ -117,8 +117,10 @@ def test_a_colony_that_cannot_be_placed_is_refused_before_any_process_starts(tmp
     assert "cannot place 256 robots" in res.stderr and "--density" in res.stderr
     assert not (out / "logs").exists() and not (out / "generations.jsonl").exists()
     ok = tmp_path / "dense"
-    res = pega("run", "--robots", "12", "--density", "0.2222", "--generations", "1", "--transport", "inproc",
-               "--out", str(ok), "--quiet")
+    fast = tmp_path / "fast.toml"  # a short generation: the arena's size is what is checked here
+    fast.write_text("[brain]\neval_s = 5.0\nseek_s = 10.0\n")
+    res = pega("run", "--config", str(fast), "--robots", "12", "--density", "0.2222", "--generations", "1",
+               "--transport", "inproc", "--out", str(ok), "--quiet")
     assert res.returncode == 0, res.stderr
     text = (ok / "config.toml").read_text()
     assert "density = 0.2222" in text and "arena_w = 7.3" in text

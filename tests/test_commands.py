@@ -111,10 +111,10 @@ def test_reproduce_writes_the_overview_and_resumes(tmp_path):
 
 
 @covers("sweep")
-def test_sweep_fills_every_cell(tmp_path):
+def test_sweep_fills_every_cell(tmp_path, fast):
     out = tmp_path / "sweep"
-    ok(pega("sweep", "--sizes", "1,2", "--method", "pega", "--runs", 1, "--generations", 2,
-            "--out", out, "--quiet"))
+    ok(pega("sweep", "--config", fast, "--sizes", "1,2", "--method", "pega", "--runs", 1, "--generations", 2,
+            "--jobs", 1, "--out", out, "--quiet"))
     assert json.loads((out / "sweep.json").read_text())["sizes"] == [1, 2]
     for n in (1, 2):
         assert {r["robot"] for r in read_records(out / "pega" / f"n{n}" / "generations.jsonl")} == set(range(n))
