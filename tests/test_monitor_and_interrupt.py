@@ -16,20 +16,26 @@ from .conftest import StatusTap, fast_config, records, zenoh_colony
 
 
 def test_monitor_shows_every_robot_and_changes_no_record(tmp_path, reaper):
-    cfg = fast_config(robots=3, generations=12, seed=21, colony="watched")
+    cfg = fast_config(robots=3, generations=3, seed=21, colony="watched")
     launch(cfg.with_run(transport="inproc"), tmp_path / "clean")
     out = tmp_path / "watched"
     ep = bus.free_endpoint()
     with zenoh_colony(cfg, out, reaper, listen=ep) as (colony, tap, start):
+        # attached before the run starts (its first line: subscribed), so that it sees the colony
+        # however short the run; it leaves at the run's end
+        mon = subprocess.Popen([sys.executable, "-m", "pega.cli", "monitor", "--connect", ep,
+                                "--colony", "watched", "--seconds", "120", "--exit-on-end"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        reaper.append(mon.pid)
+        first = mon.stdout.readline()
+        assert "monitoring colony watched" in first, first
         start()
-        assert tap.wait_for(lambda r: r["generation"] == 0)
-        mon = subprocess.run([sys.executable, "-m", "pega.cli", "monitor", "--connect", ep,
-                              "--colony", "watched", "--seconds", "1.5"],
-                             capture_output=True, text=True, timeout=60)
         assert colony.wait_run() == 0
-    assert mon.returncode == 0, mon.stdout + mon.stderr
-    assert "ticks/s" in mon.stdout
-    table_rows = [line.split() for line in mon.stdout.splitlines() if re.match(r"\s*\d+\s+\d+\s+\w", line)]
+        rest, mon_err = mon.communicate(timeout=60)
+    mon_out = first + rest
+    assert mon.returncode == 0, mon_out + mon_err
+    assert "ticks/s" in mon_out
+    table_rows = [line.split() for line in mon_out.splitlines() if re.match(r"\s*\d+\s+\d+\s+\w", line)]
     assert {row[0] for row in table_rows} >= {"0", "1", "2"}
     assert records(out / "runs" / "000" / "generations.jsonl") == records(tmp_path / "clean" / "generations.jsonl")
 

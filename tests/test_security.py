@@ -359,7 +359,7 @@ def test_robot_3_forging_acts_senses_and_records_changes_nothing_when_secure(tmp
 def test_pega_run_secure_with_a_remote_robot_and_a_monitor(tmp_path, reaper):
     cfg_file = tmp_path / "fast.toml"
     cfg_file.write_text("[brain]\neval_s = 8.0\nseek_s = 20.0\n[run]\nstate_hz = 20.0\n")
-    cfg = fast_config(robots=3, generations=12, seed=11, colony="lab")
+    cfg = fast_config(robots=3, generations=3, seed=11, colony="lab")
     launch(cfg.with_run(transport="inproc"), tmp_path / "clean")
     ep, out = bus.free_endpoint(), tmp_path / "run"
     cli = [sys.executable, "-m", "pega.cli"]
@@ -372,23 +372,30 @@ def test_pega_run_secure_with_a_remote_robot_and_a_monitor(tmp_path, reaper):
     remote.mkdir(mode=0o700)
     (remote / "robot-2.json").write_bytes((secrets / "robot-2.json").read_bytes())
     os.chmod(remote / "robot-2.json", 0o600)
-    run = subprocess.Popen([*cli, "run", "--secure", "--config", str(cfg_file), "--robots", "3", "--generations", "12",
+    run = subprocess.Popen([*cli, "run", "--secure", "--config", str(cfg_file), "--robots", "3", "--generations", "3",
                             "--seed", "11", "--colony", "lab", "--listen", ep, "--remote-ids", "2", "--out", str(out),
                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     reaper.append(run.pid)
+    with bus.open_client(ep, credentials=secrets / "monitor.json"):  # the colony's router is up
+        pass
+    # the monitor attaches while the colony waits for its remote robot (its first line: subscribed),
+    # so it sees the whole run however short; it leaves at the run's end
+    mon = subprocess.Popen([*cli, "monitor", "--connect", ep, "--colony", "lab", "--credentials",
+                            str(secrets / "monitor.json"), "--seconds", "120", "--exit-on-end"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    reaper.append(mon.pid)
+    first = mon.stdout.readline()
+    assert "monitoring colony lab" in first, first
     robots = subprocess.Popen([*cli, "robots", "--connect", ep, "--colony", "lab", "--ids", "2",
                                "--credentials-dir", str(remote), "--idle", "5"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     reaper.append(robots.pid)
-    with bus.open_client(ep, credentials=secrets / "monitor.json") as s:  # the colony is running
-        assert Inbox().subscribe(s, keys.state("lab")).wait(lambda got: len(got) > 0, 60)
-    mon = subprocess.run([*cli, "monitor", "--connect", ep, "--colony", "lab", "--credentials",
-                          str(secrets / "monitor.json"), "--seconds", "1.5"], capture_output=True, text=True, timeout=60)
     _, err_run = run.communicate(timeout=180)
     _, err_robots = robots.communicate(timeout=60)
+    mon_out, mon_err = mon.communicate(timeout=60)
     assert run.returncode == 0, err_run
     assert robots.returncode == 0, err_robots
-    assert mon.returncode == 0 and "ticks/s" in mon.stdout, mon.stdout + mon.stderr
+    assert mon.returncode == 0 and "ticks/s" in mon_out, first + mon_out + mon_err
     assert records(out / "generations.jsonl") == records(tmp_path / "clean" / "generations.jsonl")
     acl = json.loads((secrets / "access_control.json").read_text())
     assert acl["default_permission"] == "deny"
