@@ -48,8 +48,10 @@ def test_density_grows_the_arena_and_its_obstacles():
 
 
 def test_sweep_runs_every_cell_resumes_and_reports(tmp_path):
-    args = ["sweep", "--sizes", "1,2", "--method", "pega,random", "--runs", "2", "--generations", "2",
-            "--out", str(tmp_path), "--quiet", "--jobs", "2"]
+    fast = tmp_path.parent / f"{tmp_path.name}-fast.toml"  # a short evaluation and seek, outside the sweep
+    fast.write_text("[brain]\neval_s = 5.0\nseek_s = 10.0\n")
+    args = ["sweep", "--config", str(fast), "--sizes", "1,2", "--method", "pega,random", "--runs", "2",
+            "--generations", "2", "--out", str(tmp_path), "--quiet", "--jobs", "2"]
     res = pega(*args)
     assert res.returncode == 0, res.stderr
     cells = [tmp_path / m / f"n{n}" for m in ("pega", "random") for n in (1, 2)]
@@ -58,8 +60,8 @@ def test_sweep_runs_every_cell_resumes_and_reports(tmp_path):
     assert again.returncode == 0
     assert {c: (c / "runs" / "001" / "summary.json").stat().st_mtime_ns for c in cells} == stamps, \
         "finished runs were redone"
-    other = pega("sweep", "--sizes", "1,2", "--method", "pega,random", "--runs", "3", "--generations", "2",
-                 "--out", str(tmp_path), "--quiet")
+    other = pega("sweep", "--config", str(fast), "--sizes", "1,2", "--method", "pega,random", "--runs", "3",
+                 "--generations", "2", "--out", str(tmp_path), "--quiet")
     assert other.returncode == 2 and "another configuration (runs: 2 -> 3)" in other.stderr
     rep = pega("report", str(tmp_path))
     assert rep.returncode == 0, rep.stderr
@@ -69,7 +71,7 @@ def test_sweep_runs_every_cell_resumes_and_reports(tmp_path):
     assert {(c["method"], c["size"]) for c in summary["cells"]} == {(m, n) for m in ("pega", "random")
                                                                   for n in (1, 2)}
     budget = summary["budget_min"]
-    assert abs(budget - 2 * (40 + 60) / 60) < 1e-6
+    assert abs(budget - 2 * (5 + 10) / 60) < 1e-6  # generations x (eval_s + seek_s), in minutes
     for c in cells:
         s = json.loads((c / "summary.json").read_text())
         assert all(r["end"] == "budget" for r in s["runs"])
