@@ -23,10 +23,11 @@ from pega.deploy.cluster import HOLD_ENV
 from .conftest import records
 
 BIN = Path(sys.executable).parent
-SWEEP = ["sweep", "--sizes", "1,2", "--method", "pega,random", "--runs", "2", "--generations", "2",
+FAST = str(Path(__file__).with_name("cluster-fast.toml"))  # a short evaluation and seek
+SWEEP = ["sweep", "--config", FAST, "--sizes", "1,2", "--method", "pega,random", "--runs", "2", "--generations", "2",
          "--transport", "inproc", "--quiet"]
-RUN = ["run", "--robots", "2", "--runs", "3", "--generations", "3", "--seed", "4", "--transport", "inproc",
-       "--quiet"]
+RUN = ["run", "--config", FAST, "--robots", "2", "--runs", "3", "--generations", "3", "--seed", "4",
+       "--transport", "inproc", "--quiet"]
 
 
 def free_port() -> int:
