@@ -111,8 +111,10 @@ def test_open_and_cluttered_arenas(seed):
 
 @pytest.mark.parametrize("name", ALL)
 def test_small_run_of_each_experiment_reports_every_figure_and_table(name, tmp_path):
-    cfg = experiment_config(name).with_run(runs=2, generations=5, transport="inproc")
-    launch(cfg, tmp_path, jobs=2)
+    # 3 generations: the first and last generation (k = 1) are apart, and each experiment file's own
+    # evaluation (its windows and arena) still runs in full
+    cfg = experiment_config(name).with_run(runs=2, generations=3, transport="inproc")
+    launch(cfg, tmp_path, jobs=1)  # here: a pool's start-up would cost more than the runs (pools: test_colony_inproc)
     s = write_report(tmp_path, title=name)
     rep = tmp_path / "report"
     for png in ("runs.png", "mean.png"):
@@ -123,5 +125,5 @@ def test_small_run_of_each_experiment_reports_every_figure_and_table(name, tmp_p
     assert len([line for line in table.splitlines() if line.startswith("| ") and "sensor input" not in line]) == n_fields
     summary = (rep / "summary.md").read_text()
     assert "Wilcoxon" in summary and "simulated minutes" in summary
-    assert s["runs"] == 2 and s["generations"] == 5
+    assert s["runs"] == 2 and s["generations"] == 3
     assert json.loads((rep / "summary.json").read_text())["task"] == cfg.run.task
