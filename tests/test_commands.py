@@ -99,12 +99,12 @@ def test_experiment_runs_and_reports(tmp_path):
 def test_reproduce_writes_the_overview_and_resumes(tmp_path):
     out = tmp_path / "paper"
     ok(pega("reproduce", "--out", out, "--only", "phototaxis,seeking", "--runs", 1, "--generations", 2,
-            "--quiet"))
+            "--jobs", 1, "--quiet"))  # --jobs 1: a pool's start-up costs more than these runs
     index = json.loads((out / "reproduce.json").read_text())
     assert set(index) == {"phototaxis", "seeking"}
     assert "phototaxis" in (out / "README.md").read_text()
     again = ok(pega("reproduce", "--out", out, "--only", "phototaxis", "--runs", 1, "--generations", 2,
-                    "--quiet"))
+                    "--jobs", 1, "--quiet"))
     assert "already done" in again.stderr
     bad = pega("reproduce", "--out", out, "--only", "juggling")
     assert bad.returncode == 2 and "juggling" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
@@ -152,7 +152,7 @@ def test_export_writes_one_parquet_row_per_record(tmp_path, fast):
 
     sweep = tmp_path / "sweep"
     ok(pega("sweep", "--config", fast, "--sizes", "1,2", "--method", "pega,random", "--runs", 1,
-            "--generations", 2, "--out", sweep, "--quiet"))
+            "--generations", 2, "--jobs", 1, "--out", sweep, "--quiet"))
     target = tmp_path / "all.parquet"
     ok(pega("export", sweep, "--out", target))
     frame = pd.read_parquet(target)
@@ -264,7 +264,7 @@ def test_landscape_is_reproducible_and_resumable(tmp_path):
     for part in list((b / "parts" / "after-exchange").glob("*.json"))[:2]:  # as if interrupted
         part.unlink()
     (b / "landscape.jsonl").unlink()
-    ok(pega(*args, "--out", b))
+    ok(pega(*args, "--jobs", 1, "--out", b))
     assert (a / "landscape.jsonl").read_bytes() == (b / "landscape.jsonl").read_bytes()
     _one_line_error(pega("landscape", world, "--episodes", 3, "--sample", 3, "--start", "both",
                          "--seed", 3, "--out", b), "episodes: 2 -> 3")
