@@ -383,12 +383,13 @@ def test_with_every_switch_on_zenoh_records_equal_inproc_records(tmp_path):
 
     from .conftest import fast_config, records
 
-    cfg = fast_config(robots=2, generations=4, seed=11, colony="readings", task="avoidance")
+    # 3 generations (2,006 ticks; 4 took 3,991): robot 1 falls back in generation 1 and reruns its best after
+    cfg = fast_config(robots=2, generations=3, seed=11, colony="readings", task="avoidance")
     cfg = replace(cfg, brain=replace(cfg.brain, **{**SWITCHES, "fallback": "rerun", "best_kept": "mean"},
                                      max_cycles=2)).resolved()
     launch(cfg.with_run(transport="inproc"), tmp_path / "inproc")
     launch(cfg.with_run(transport="zenoh"), tmp_path / "zenoh")
     a = records(tmp_path / "inproc" / "generations.jsonl")
-    assert len(a) == 8 and a == records(tmp_path / "zenoh" / "generations.jsonl")
+    assert len(a) == 6 and a == records(tmp_path / "zenoh" / "generations.jsonl")
     assert any(r["event"] == "fallback" for r in a)
     assert 'fallback = "rerun"' in (tmp_path / "zenoh" / "config.toml").read_text()
