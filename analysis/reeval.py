@@ -18,7 +18,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import mannwhitneyu
 
 from pega.schemas.atomic import write_json_atomic
 
@@ -81,6 +80,8 @@ def compare(best: Samples, random: Samples, recorded: Sequence[float] | None = N
     b_rows, r_rows = _per_string(best), _per_string(random)
     b_means = [float(np.mean(r)) for r in b_rows]
     r_means = [float(np.mean(r)) for r in r_rows]
+    from scipy.stats import mannwhitneyu  # here: scipy.stats only where a p is computed
+
     res = mannwhitneyu(b_means, r_means, alternative="greater")
     rec_mean = rec_p = None
     if recorded is not None:

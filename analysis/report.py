@@ -16,7 +16,7 @@ import numpy as np
 
 from pega.schemas.atomic import write_json_atomic, write_text_atomic
 
-from . import figures, reeval, tables
+from . import reeval, tables
 from .rundata import RunData, load_run
 from .stats import curve_measures
 
@@ -96,6 +96,8 @@ def write_report(path: str | Path, title: str | None = None) -> dict:
     name = title or data.cfg.run.task
     curves = {label: data.fitness(key) for key, label in CURVES.values()}
     n = len(data.runs)
+    from . import figures  # matplotlib: only where a report is drawn (pega run's summary needs none)
+
     figures.runs_side_by_side(curves, f"{name}: fitness of each run", out / "runs.png")
     figures.mean_side_by_side(curves, f"{name}: mean over {n} runs, ± 1 sd and 95 % CI", out / "mean.png")
     layout = data.task.layout

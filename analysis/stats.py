@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import t as student_t
-from scipy.stats import wilcoxon
 
 
 K = 5
@@ -33,6 +31,8 @@ def paired_wilcoxon(last: np.ndarray, first: np.ndarray) -> float:
     diffs = diffs[~np.isnan(diffs)]
     if len(diffs) < 2 or np.allclose(diffs, 0):
         return math.nan
+    from scipy.stats import wilcoxon  # here: importing scipy.stats costs a CLI ~1.6 s
+
     return float(wilcoxon(diffs, alternative="greater").pvalue)
 
 
@@ -56,6 +56,8 @@ def mean_ci(x, level: float = 0.95) -> tuple[float, float]:
         return math.nan, math.nan
     if len(x) < 2:
         return float(x[0]), math.nan
+    from scipy.stats import t as student_t
+
     half = student_t.ppf(0.5 + level / 2, len(x) - 1) * np.std(x, ddof=1) / math.sqrt(len(x))
     return float(np.mean(x)), float(half)
 

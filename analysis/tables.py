@@ -10,7 +10,6 @@ from functools import partial
 
 import numpy as np
 
-from scipy.stats import binom
 
 from pega.core.genome import Layout
 
@@ -141,6 +140,8 @@ def paper_choice_p(layout: Layout, counts: Mapping[str, Mapping[str, int]], task
     """Per row of the paper's table: the one-sided binomial p of the paper's majority choice being
     acquired at least as often as it was, were the strings uniformly random under ``decode``.
     Optimistic: strings of one run share genes, so they are not independent draws."""
+    from scipy.stats import binom  # here: scipy.stats only where a p is computed
+
     paper = PAPER.get(task, {})
     probs = choice_probabilities(layout, decode)
     out = {}

@@ -18,8 +18,10 @@ def _generations(recs, robot):
 
 
 def test_a_crashed_robot_restarts_from_its_state_file_and_rejoins(tmp_path, reaper):
-    # generations long enough (in wall time) that the restarted process is back before the end
-    cfg = from_dict({"brain": {"eval_s": 60.0, "seek_s": 20.0}}).with_run(robots=3, generations=5, seed=5,
+    # generations long enough (in wall time) that the restarted process is back before the end;
+    # best_kept "max": the best fitness can then only drop if the crash lost the best string (under
+    # the default "mean" a re-evaluation of the best string lowers it too)
+    cfg = from_dict({"brain": {"eval_s": 60.0, "seek_s": 20.0, "best_kept": "max"}}).with_run(robots=3, generations=5, seed=5,
                                                                           colony="restart")
     with zenoh_colony(cfg, tmp_path, reaper, restart_dead=True) as (colony, tap, start):
         start()
