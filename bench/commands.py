@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bench.cpu import machine_busy_s, memory_kib
+from bench.cpu import machine_busy_s, memory_kib, process_table
 
 
 @dataclass
@@ -57,62 +57,39 @@ def pega_exe() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "pega.cli"]
 
 
-def _descendants(root: int) -> list[tuple[int, str]]:
-    """(pid, command line) of every live descendant of ``root``, from /proc."""
-    parent: dict[int, int] = {}
-    cmd: dict[int, str] = {}
-    for e in os.listdir("/proc"):
-        if not e.isdigit():
-            continue
-        try:
-            with open(f"/proc/{e}/stat", "rb") as f:
-                parent[int(e)] = int(f.read().rsplit(b")", 1)[1].split()[1])
-            with open(f"/proc/{e}/cmdline", "rb") as f:
-                cmd[int(e)] = f.read().replace(b"\0", b" ").decode(errors="replace")
-        except (OSError, ValueError, IndexError):
-            continue
+def _descendants(root: int) -> list[tuple[int, int, str]]:
+    """(pid, parent pid, command line) of every live descendant of ``root``."""
+    table = process_table()
     out, todo = [], [root]
     while todo:
         p = todo.pop()
-        for c, pp in parent.items():
+        for c, (pp, cmd) in table.items():
             if pp == p:
-                out.append((c, cmd.get(c, "")))
+                out.append((c, pp, cmd))
                 todo.append(c)
     return out
 
 
-def robot_pids(root: int) -> list[int]:
-    """The robot processes below ``root``: started as ``services.robot_node``, or forked by a
-    fork server (services/robot_forks.py: they carry its command line, so the children of the
-    server, not the server)."""
-    desc = _descendants(root)
+def robot_pids(desc: list[tuple[int, int, str]]) -> list[int]:
+    """The robot processes among ``desc`` (``_descendants``): started as ``services.robot_node``,
+    or forked by a fork server (services/robot_forks.py: they carry its command line, so the
+    children of the server, not the server)."""
     servers = fork_servers(desc)
-    return sorted(pid for pid, c in desc if "pega.services.robot_node" in c
+    return sorted(pid for pid, _, c in desc if "pega.services.robot_node" in c
                   or ("pega.services.robot_forks" in c and pid not in servers))
 
 
-def fork_servers(desc: list[tuple[int, str]]) -> set[int]:
+def fork_servers(desc: list[tuple[int, int, str]]) -> set[int]:
     """The fork servers among ``desc`` (a robot_forks process whose parent is not one)."""
-    forks = {pid for pid, c in desc if "pega.services.robot_forks" in c}
-    return {pid for pid in forks if _ppid(pid) not in forks}
-
-
-def _ppid(pid: int) -> int | None:
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as f:
-            return int(f.read().rsplit(b")", 1)[1].split()[1])
-    except (OSError, ValueError, IndexError):
-        return None
+    forks = {pid: pp for pid, pp, c in desc if "pega.services.robot_forks" in c}
+    return {pid for pid, pp in forks.items() if pp not in forks}
 
 
 def _watch_memory(proc: subprocess.Popen, robots: int, res: CommandResult, stop: threading.Event) -> None:
     """Sample the robot processes' memory once all ``robots`` are up (the last such sample wins)."""
     while not stop.wait(1.0):
-        try:
-            found = robot_pids(proc.pid)
-            servers = fork_servers(_descendants(proc.pid))
-        except OSError:
-            continue
+        desc = _descendants(proc.pid)
+        found, servers = robot_pids(desc), fork_servers(desc)
         if robots and len(found) >= robots:
             mem = [m for m in (memory_kib(pid) for pid in found) if m]
             if len(mem) >= robots:

@@ -28,9 +28,9 @@ def proc_cpu_s(pid: int) -> float | None:
         return None
 
 
-def children() -> dict[int, str]:
-    """Direct children of this process: pid -> role ('world', 'robot' or 'other')."""
-    me, out = os.getpid(), {}
+def process_table() -> dict[int, tuple[int, str]]:
+    """Every live process: pid -> (parent pid, command line), from /proc ({} without it)."""
+    out: dict[int, tuple[int, str]] = {}
     try:
         entries = os.listdir("/proc")
     except OSError:
@@ -41,15 +41,19 @@ def children() -> dict[int, str]:
         try:
             with open(f"/proc/{e}/stat", "rb") as f:
                 ppid = int(f.read().rsplit(b")", 1)[1].split()[1])
-            if ppid != me:
-                continue
             with open(f"/proc/{e}/cmdline", "rb") as f:
-                cmd = f.read()
+                cmd = f.read().replace(b"\0", b" ").decode(errors="replace")
         except (OSError, IndexError, ValueError):
             continue
-        role = "world" if b"world_node" in cmd else "robot" if b"robot" in cmd else "other"
-        out[int(e)] = role
+        out[int(e)] = (ppid, cmd)
     return out
+
+
+def children() -> dict[int, str]:
+    """Direct children of this process: pid -> role ('world', 'robot' or 'other')."""
+    me = os.getpid()
+    return {pid: "world" if "world_node" in cmd else "robot" if "robot" in cmd else "other"
+            for pid, (ppid, cmd) in process_table().items() if ppid == me}
 
 
 def memory_kib(pid: int) -> dict[str, int]:

@@ -94,8 +94,8 @@ def main(argv: list[str] | None = None) -> int:
             deadline = time.monotonic() + 120
             while time.monotonic() < deadline:
                 kids = _descendants(proc.pid)
-                world = [pid for pid, c in kids if "pega.services.world_node" in c]
-                robots = robot_pids(proc.pid)
+                world = [pid for pid, _, c in kids if "pega.services.world_node" in c]
+                robots = robot_pids(kids)
                 if world and len(robots) >= args.robots:
                     break
                 if proc.poll() is not None:
