@@ -35,10 +35,10 @@ def _reeval_subset(data: RunData, k: int | None) -> reeval.Comparison | None:
     if reeval.load(data.path, reeval.final_best(data)[0]) is None:
         return None
     spec = json.loads(path.read_text())
-    keys = sorted({(r["run"], r["robot"]) for r in data.records})
-    keep = [i for i, (run, _) in enumerate(keys) if k is None or run < k]
-    if len(keys) != len(spec["best"]):
-        raise ValueError(f"{path}: {len(spec['best'])} best strings for {len(keys)} robots' runs")
+    runs = reeval.string_runs(data)
+    keep = [i for i, run in enumerate(runs) if k is None or run < k]
+    if len(runs) != len(spec["best"]):
+        raise ValueError(f"{path}: {len(spec['best'])} best strings for {len(runs)} robots' runs")
     recorded = spec.get("recorded")
     return reeval.compare([spec["best"][i] for i in keep], spec["random"],
                           None if recorded is None else [recorded[i] for i in keep])

@@ -132,6 +132,11 @@ def final_best(data: RunData) -> tuple[list[str], list[float]]:
     return [last[k]["best_bits"] for k in sorted(last)], [float(last[k]["best_fitness"]) for k in sorted(last)]
 
 
+def string_runs(data: RunData) -> list[int]:
+    """The run of each final best string, in ``final_best``'s (run, robot) order."""
+    return [run for run, _ in sorted({(r["run"], r["robot"]) for r in data.records})]
+
+
 def strings_key(strings: Sequence[str]) -> str:
     """A short digest of the final best strings a re-evaluation measured (in their order)."""
     import hashlib

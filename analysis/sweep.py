@@ -70,8 +70,7 @@ def _ci(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _again_cell(method: str, size: int, data: RunData) -> sweep_compare.Cell:
     """The cell's re-evaluation samples (its reeval.json) grouped by run."""
     spec = json.loads((data.path / reeval.FILE).read_text())
-    keys = sorted({(r["run"], r["robot"]) for r in data.records})
-    return sweep_compare.cell(method, size, spec["best"], [run for run, _ in keys], spec["random"])
+    return sweep_compare.cell(method, size, spec["best"], reeval.string_runs(data), spec["random"])
 
 
 def write_sweep_report(path: str | Path, threshold: float | None = None) -> dict:
