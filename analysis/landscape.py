@@ -14,10 +14,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import t as student_t
 
 from pega.core.genome import Layout
 
+from .stats import mean_ci
 from .tables import PAPER
 
 
@@ -36,8 +36,7 @@ def string_stats(episodes: list[list[float]]) -> dict:
     sd = float(ev.std(ddof=1)) if len(ev) > 1 else math.nan
     lo = hi = math.nan
     if len(ep_means) > 1:
-        half = student_t.ppf(0.975, len(ep_means) - 1) * ep_means.std(ddof=1) / math.sqrt(len(ep_means))
-        centre = float(ep_means.mean())
+        centre, half = mean_ci(ep_means)
         lo, hi = centre - half, centre + half
     return {"mean": _r(mean), "sd": _r(sd), "ci95": [_r(lo), _r(hi)], "n": int(len(ev))}
 

@@ -18,7 +18,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.stats import mannwhitneyu
 
 from .stats import mean_ci
 
@@ -85,6 +84,8 @@ def compare(cells: Mapping[tuple[str, int], Cell], reference: str = REFERENCE) -
         ref = cells.get((reference, n))
         p = math.nan
         if ref is not None and m != reference and len(c.run_means) > 1 and len(ref.run_means) > 1:
+            from scipy.stats import mannwhitneyu  # here: scipy.stats costs a CLI ~1.5 s to import
+
             p = float(mannwhitneyu(c.run_means, ref.run_means, alternative="two-sided").pvalue)
         rows.append(asdict(c) | {"diff": (c.mean - ref.mean) if ref is not None else math.nan, "p": p})
         ps.append(p)

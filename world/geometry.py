@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pymunk
-from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:  # scipy.spatial costs ~0.35 s to import: only the vectorised path loads it
+    from scipy.spatial import cKDTree
 
 ROBOT, STATIC = 1, 2
 LAMP_CATEGORY = 0b100
@@ -64,6 +67,8 @@ class Neighbours:
 
 def neighbours(P: np.ndarray, reach: float, box_tree: cKDTree | None, box_reach: float) -> Neighbours:
     """The Neighbours of positions P (N, 2): robot pairs within reach, (robot, box) within box_reach."""
+    from scipy.spatial import cKDTree
+
     n = len(P)
     if n >= 2:
         tree = cKDTree(P, balanced_tree=False, compact_nodes=False)

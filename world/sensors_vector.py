@@ -39,7 +39,6 @@ from operator import attrgetter
 
 import numpy as np
 import pymunk.batch as pmb
-from scipy.spatial import cKDTree
 
 from pega.core.interface import Action, Quadrant
 
@@ -103,7 +102,7 @@ class VectorSensors:
         self._pose_buf = pmb.Buffer()
         self._motor_buf = pmb.Buffer()
         self._motor = np.zeros(0)
-        self._box_tree = cKDTree(self._boxes[:, :2]) if len(self._boxes) else None
+        self._box_tree = None  # the boxes' k-d tree, built by the first ``neighbours``
         self._geo: Neighbours | None = None
         self._contact_P: np.ndarray | None = None  # positions the arbiters describe (end of last step)
         n = len(self.scalar.bodies)  # FORWARD robots' headings with their cos and sin
@@ -148,6 +147,9 @@ class VectorSensors:
         """The Neighbours of positions P within the longest range (cached for unchanged P)."""
         g = self._geo
         if g is None or not np.array_equal(g.P, P):
+            if self._box_tree is None and len(self._boxes):
+                from scipy.spatial import cKDTree  # (lazily: small colonies never need it)
+                self._box_tree = cKDTree(self._boxes[:, :2])
             g = self._geo = neighbours(P, self._reach, self._box_tree, self._box_reach)
         return g
 
