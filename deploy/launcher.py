@@ -16,7 +16,6 @@ import subprocess
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 
 from pega.core.brain import Brain
@@ -29,7 +28,7 @@ from pega.services.records import CHECKPOINT, merge_runs, read_checkpoint, robot
 from pega.services.listener import ColonyListener
 
 from .forks import RobotStarter
-from .processes import PIDS, reap_orphans, spawn, stop_all
+from .processes import PIDS, pool_context, reap_orphans, spawn, stop_all
 
 def run_inproc_one(cfg_toml: str, run: int, out: str, view=None, resume: bool = False) -> dict:
     """One run over the inproc transport, written to its run directory; returns its summary.
@@ -333,7 +332,7 @@ def launch(cfg: ColonyConfig, out: Path, *, listen: str | None = None, connect: 
     try:
         if cfg.run.transport == "inproc" and jobs > 1:
             text = to_toml(cfg)
-            with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+            with ProcessPoolExecutor(jobs, mp_context=pool_context()) as pool:
                 futures = [pool.submit(run_inproc_one, text, r, str(out), None, resume) for r in todo]
                 for f in as_completed(futures):
                     f.result()

@@ -12,9 +12,25 @@ import signal
 import subprocess
 import sys
 import time
+from multiprocessing import get_context
+from multiprocessing.context import BaseContext
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+
+#: What a pool's fork server imports once, before it forks each worker: the colony loop with the
+#: world and the brains (numpy, pymunk, scipy.special), ~1 s of imports a spawned worker paid alone.
+POOL_PRELOAD = ["pega.deploy.launcher"]
+
+
+def pool_context() -> BaseContext:
+    """The ``multiprocessing`` context of the inproc pools (runs, cells, evaluations): the
+    standard library's forkserver, preloaded with ``POOL_PRELOAD``. Its server is a fresh
+    interpreter that never loads Zenoh (a worker is never forked from a process with Zenoh's
+    threads), and it starts once per process, on the first pool."""
+    ctx = get_context("forkserver")
+    ctx.set_forkserver_preload(POOL_PRELOAD)
+    return ctx
 
 
 def _child_env() -> dict:

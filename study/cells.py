@@ -15,9 +15,9 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
+from pega.deploy.processes import pool_context
 from pega.schemas.config import ColonyConfig, to_toml
 
 
@@ -78,7 +78,7 @@ def _run_pooled(cells, jobs, on_done, on_run, last: float) -> None:
             next_done += 1
 
     todo = [prepare(c.cfg, c.out, c.resume) for c in cells]  # a bad directory fails before any run starts
-    pool = ProcessPoolExecutor(jobs, mp_context=get_context("spawn"))
+    pool = ProcessPoolExecutor(jobs, mp_context=pool_context())
     futures: dict = {}
     try:
         for i, (c, runs) in enumerate(zip(cells, todo)):

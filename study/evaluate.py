@@ -25,12 +25,12 @@ from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
-from multiprocessing import get_context
 from typing import Callable, Iterable
 
 import numpy as np
 
 from pega.core.genome import bits_to_str
+from pega.deploy.processes import pool_context
 from pega.schemas.config import ColonyConfig, ConfigError, from_dict, to_toml
 
 STARTS = ("random", "after-exchange")
@@ -118,7 +118,7 @@ def evaluate_strings(cfg: ColonyConfig, strings: Iterable[tuple[int, np.ndarray 
     from concurrent.futures import as_completed
 
     text = to_toml(cfg)
-    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+    with ProcessPoolExecutor(jobs, mp_context=pool_context()) as pool:
         futures = {pool.submit(_worker, text, s, i, episodes, start, seed): i for i, s in todo}
         try:
             for f in as_completed(futures):
