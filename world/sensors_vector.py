@@ -1,7 +1,7 @@
 """The vectorised path: every robot's readings, IR links and motors as numpy array operations.
 
-Poses are read in one call (``pymunk.batch``), candidate pairs come from a k-d tree of the robot
-centres and of the box centres (``world.geometry.neighbours``), and bearings, cones, ranges, ray
+Poses are read in one call (``pymunk.batch``), candidate pairs come from a uniform grid of the
+robot centres and of the box centres (``world.geometry.neighbours``, compiled: world.kernels), and bearings, cones, ranges, ray
 casts (ray vs circle, ray vs axis-aligned box or wall) and line-of-sight tests are array
 operations. Per loop it costs O(N) plus the pairs within the longest range (about 7 per robot at
 2 robots per m²).
@@ -27,7 +27,7 @@ was moved by hand (tests place bodies directly), before the first step and after
 ``forget_contacts`` (the world calls it after a scalar step and a revive: a body that was static
 has no arbiters with static shapes), ``each_arbiter`` answers for every robot.
 
-Caches (batch buffers, k-d trees, the last neighbour structure, the contact poses) are owned by
+Caches (batch buffers, the last neighbour structure, the contact poses) are owned by
 ``VectorSensors``, left out of its pickle and rebuilt on load (body ids are addresses, buffers and
 trees do not pickle, a restored space has no arbiters yet).
 """
@@ -44,8 +44,7 @@ from pega.core.interface import Action, Quadrant
 
 from .arena import Box
 from . import geometry as geo
-from .geometry import (PAD, WALL_R, Neighbours, ang_eps, neighbours,
-                       segment_hits_rect, wall_rects, wrap_np)
+from .geometry import PAD, WALL_R, Neighbours, ang_eps, neighbours, wall_rects, wrap_np
 from .links_vector import links
 from .sight_vector import clear
 from .sensors_scalar import ScalarSensors
@@ -58,7 +57,7 @@ _BEACON = attrgetter("beacon")
 class VectorSensors:
     """The vectorised readings, links and motors of one world, with their caches."""
 
-    _TRANSIENT = ("_pose_buf", "_motor_buf", "_motor", "_box_tree", "_geo", "_contact_P",
+    _TRANSIENT = ("_pose_buf", "_motor_buf", "_motor", "_box_xy", "_geo", "_contact_P",
                   "_id_order", "_ids_sorted", "_fwd_angle", "_fwd_cos", "_fwd_sin", "_pose_map")
 
     def __init__(self, scalar: ScalarSensors, boxes: list[Box]):
@@ -102,7 +101,7 @@ class VectorSensors:
         self._pose_buf = pmb.Buffer()
         self._motor_buf = pmb.Buffer()
         self._motor = np.zeros(0)
-        self._box_tree = None  # the boxes' k-d tree, built by the first ``neighbours``
+        self._box_xy = np.ascontiguousarray(self._boxes[:, :2])  # the boxes' centres, for neighbours
         self._geo: Neighbours | None = None
         self._contact_P: np.ndarray | None = None  # positions the arbiters describe (end of last step)
         n = len(self.scalar.bodies)  # FORWARD robots' headings with their cos and sin
@@ -147,10 +146,7 @@ class VectorSensors:
         """The Neighbours of positions P within the longest range (cached for unchanged P)."""
         g = self._geo
         if g is None or not np.array_equal(g.P, P):
-            if self._box_tree is None and len(self._boxes):
-                from scipy.spatial import cKDTree  # (lazily: small colonies never need it)
-                self._box_tree = cKDTree(self._boxes[:, :2])
-            g = self._geo = neighbours(P, self._reach, self._box_tree, self._box_reach)
+            g = self._geo = neighbours(P, self._reach, self._box_xy, self._box_reach)
         return g
 
     def _alive_mask(self) -> np.ndarray:
@@ -177,71 +173,18 @@ class VectorSensors:
         return [c[k] for c in (ir_l, ir_r, light, bump, be_l, be_r)]
 
     def _ir(self, g: Neighbours, A: np.ndarray, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Left and right IR of every robot (only live ones are meaningful)."""
-        n, r, L = len(A), self.cfg.robot_radius, self._ir_len
-        rel = self._rel
-        thr = self.scalar.ir_thr  # this loop's per-robot thresholds (world.noise), or None
-        Lr = None if thr is None else np.repeat(r + thr, 3, axis=1)  # (n, 6): each ray's reach
-        if Lr is not None and n:
-            L = float(Lr.max())  # candidate searches; each ray is then cut at its own reach
+        """Left and right IR of every robot (only live ones are meaningful): the rays' hits from
+        world.kernels.ir_hits, the undecided ones from the scalar definition."""
+        from . import kernels  # numba: only the vectorised path pays for its import
 
-        def upto(i: np.ndarray, d: float):  # the rays' reach + d of robots i (float, or (len(i), 6))
-            return max(L + d, 0.0) if Lr is None else np.maximum(Lr[i] + d, 0.0)
-        hits_yes, hits_amb = [], []  # flat indices robot * 6 + ray
-        # other robots (live or dead): ray vs circle
-        m = (g.d < L + r + PAD) & alive[g.src]
-        if m.any():
-            i = g.src[m]
-            cx, cy = g.dx[m][:, None], g.dy[m][:, None]
-            ang = A[i][:, None] + rel[None, :]
-            ux, uy = np.cos(ang), np.sin(ang)
-            proj = cx * ux + cy * uy
-            t = np.clip(proj, 0.0, upto(i, -geo.EPS))
-            d2 = (cx - t * ux) ** 2 + (cy - t * uy) ** 2
-            y = d2 < max(r - geo.EPS, 0.0) ** 2
-            t = np.clip(proj, 0.0, upto(i, geo.EPS))
-            d2 = (cx - t * ux) ** 2 + (cy - t * uy) ** 2
-            a = (d2 <= (r + geo.EPS) ** 2) & ~y
-            flat = i[:, None] * 6 + np.arange(6)
-            hits_yes.append(flat[y])
-            hits_amb.append(flat[a])
-        # boxes and walls: ray vs rectangle
-        P = g.P
-        cand_i, rects_in, rects_out = [], [], []
-        if len(g.box_src):
-            bm = (g.box_d <= L + self._boxes[g.box_id, 2] * math.sqrt(2) + PAD) & alive[g.box_src]
-            bi, bb = g.box_src[bm], self._boxes[g.box_id[bm]]
-            rect = np.stack([bb[:, 0] - bb[:, 2], bb[:, 0] + bb[:, 2], bb[:, 1] - bb[:, 2], bb[:, 1] + bb[:, 2]], 1)
-            cand_i.append(bi)
-            rects_in.append(rect)
-            rects_out.append(rect)
-        near = L + WALL_R + PAD
-        w, h = self.cfg.arena_w, self.cfg.arena_h
-        for k, close in enumerate((P[:, 1] < near, P[:, 0] > w - near, P[:, 1] > h - near, P[:, 0] < near)):
-            wi = np.flatnonzero(close & alive)
-            if len(wi):
-                cand_i.append(wi)
-                rects_in.append(np.repeat(self._wall_inner[k:k + 1], len(wi), 0))
-                rects_out.append(np.repeat(self._wall_outer[k:k + 1], len(wi), 0))
-        if cand_i:
-            i = np.concatenate(cand_i)
-            ri, ro = np.concatenate(rects_in), np.concatenate(rects_out)
-            ang = A[i][:, None] + rel[None, :]
-            ux, uy = np.cos(ang), np.sin(ang)
-            px, py = P[i, 0][:, None], P[i, 1][:, None]
-            y = segment_hits_rect(px, py, ux, uy, upto(i, -geo.EPS), (ri[:, 0] + geo.EPS)[:, None], (ri[:, 1] - geo.EPS)[:, None],
-                                  (ri[:, 2] + geo.EPS)[:, None], (ri[:, 3] - geo.EPS)[:, None])
-            a = segment_hits_rect(px, py, ux, uy, upto(i, geo.EPS), (ro[:, 0] - geo.EPS)[:, None], (ro[:, 1] + geo.EPS)[:, None],
-                                  (ro[:, 2] - geo.EPS)[:, None], (ro[:, 3] + geo.EPS)[:, None]) & ~y
-            flat = i[:, None] * 6 + np.arange(6)
-            hits_yes.append(flat[y])
-            hits_amb.append(flat[a])
-        yes = np.zeros(n * 6, dtype=bool)
-        amb = np.zeros(n * 6, dtype=bool)
-        if hits_yes:
-            yes[np.concatenate(hits_yes)] = True
-            amb[np.concatenate(hits_amb)] = True
-        yes, amb = yes.reshape(n, 6), amb.reshape(n, 6)
+        n, r, L = len(A), self.cfg.robot_radius, self._ir_len
+        thr = self.scalar.ir_thr  # this loop's per-robot thresholds (world.noise), or None
+        reach = np.full((n, 6), L) if thr is None else np.repeat(r + thr, 3, axis=1)  # each ray's
+        if thr is not None and n:
+            L = float(reach.max())  # candidate searches; each ray is then cut at its own reach
+        yes, amb = kernels.ir_hits(g.P, A, alive, self._rel, reach, L, r, PAD, geo.EPS, g.src, g.dx, g.dy,
+                                   g.d, g.box_src, g.box_id, g.box_d, self._boxes, self._wall_inner,
+                                   self._wall_outer, WALL_R, self.cfg.arena_w, self.cfg.arena_h)
         out = []
         for side, cols in enumerate((slice(0, 3), slice(3, 6))):
             s_yes = yes[:, cols].any(1)

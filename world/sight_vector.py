@@ -1,5 +1,6 @@
 """Line of sight between pairs of robots over a whole colony at once: exactly the decisions of
-ScalarSensors.clear_line, with those within EPS of a blocker retaken by it. Split from
+ScalarSensors.clear_line, with those within EPS of a blocker retaken by it (the pairs' loop is
+compiled: world.kernels.segments_blocked). Split from
 world.sensors_vector (its beacons and, through world.links_vector, the IR links use it)."""
 
 from __future__ import annotations
@@ -7,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import geometry as geo
-from .geometry import WALL_R, Neighbours, boxes_on_segments, robots_on_segments
+from .geometry import WALL_R, Neighbours
 
 
 def clear(vs, g: Neighbours, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -17,22 +18,13 @@ def clear(vs, g: Neighbours, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     npairs = len(a)
     if npairs == 0:
         return np.zeros(0, dtype=bool)
-    r, P = vs.cfg.robot_radius, g.P
-    ax, ay = P[a, 0], P[a, 1]
-    Dx, Dy = P[b, 0] - ax, P[b, 1] - ay
-    len2 = Dx * Dx + Dy * Dy
-    blocked = np.zeros(npairs, dtype=bool)
-    amb = len2 == 0.0
-    for hit, near in (robots_on_segments(g, a, b, Dx, Dy, len2, r, geo.EPS),
-                      boxes_on_segments(g, vs._boxes, a, Dx, Dy, geo.EPS)):
-        blocked |= hit
-        amb |= near
-    # walls: only a centre within the walls' radius of the boundary could see one
-    lo = WALL_R + geo.EPS
-    w, h = vs.cfg.arena_w, vs.cfg.arena_h
-    for k in (a, b):
-        x, y = P[k, 0], P[k, 1]
-        amb |= (x < lo) | (x > w - lo) | (y < lo) | (y > h - lo)
+    from . import kernels  # numba: only the vectorised path pays for its import
+
+    r, eps = vs.cfg.robot_radius, geo.EPS
+    blocked, amb = kernels.segments_blocked(
+        g.P, np.ascontiguousarray(a, dtype=np.intp), np.ascontiguousarray(b, dtype=np.intp), g.indptr, g.dst,
+        g.dx, g.dy, g.box_indptr, g.box_id, vs._boxes, max(r - eps, 0.0) ** 2, (r + eps) ** 2, eps,
+        WALL_R + eps, vs.cfg.arena_w, vs.cfg.arena_h)
     out = ~blocked
     for k in np.flatnonzero(amb & ~blocked).tolist():
         vs.fast_stats["los_exact"] += 1

@@ -1,0 +1,247 @@
+"""Compiled loops of the vectorised path (numba, ``cache=True``, no ``fastmath``).
+
+Each kernel does, one element at a time, the IEEE operations the numpy stages it replaced did on
+whole arrays, in the same order (``x * x`` where numpy squared, min/max where it clipped), so its
+values are those numbers; decisions near a threshold still go to the scalar definitions (the
+caller's ``EPS`` rule, world.sensors_vector), so any difference of rounding could never change a
+reading. ``error_model="numpy"``: a division by zero gives inf or nan as numpy's did, never an
+exception.
+
+Contract: pure functions of their array arguments; no state, no I/O. Importing this module
+imports numba (~0.5 s): only the vectorised path does, on its first use.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
+
+
+@njit(**_JIT)
+def _cells(Q: np.ndarray, x0: float, y0: float, size: float, nx: int, ny: int):
+    """Counting sort of points Q into an nx x ny grid of square cells of side ``size`` whose
+    corner is (x0, y0): (start of each cell in ``order``, length nx * ny + 1; order)."""
+    m = Q.shape[0]
+    cell = np.empty(m, dtype=np.int64)
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    for j in range(m):
+        cx = min(max(int((Q[j, 0] - x0) / size), 0), nx - 1)
+        cy = min(max(int((Q[j, 1] - y0) / size), 0), ny - 1)
+        cell[j] = cy * nx + cx
+        count[cell[j] + 1] += 1
+    for c in range(nx * ny):
+        count[c + 1] += count[c]
+    fill = count[:-1].copy()
+    order = np.empty(m, dtype=np.int64)
+    for j in range(m):
+        order[fill[cell[j]]] = j
+        fill[cell[j]] += 1
+    return count, order
+
+
+@njit(**_JIT)
+def _scan(P, Q, i, x0, y0, size, nx, ny, start, order, r2, same, out) -> int:
+    """The points of Q within sqrt(r2) of P[i], from the 3 x 3 cells around it: how many, each
+    written to ``out`` if it is long enough (an empty ``out``: count only)."""
+    px, py = P[i, 0], P[i, 1]
+    cx, cy = int(math.floor((px - x0) / size)), int(math.floor((py - y0) / size))
+    found = 0
+    for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+            c = gy * nx + gx
+            for s in range(start[c], start[c + 1]):
+                j = order[s]
+                if same and j == i:
+                    continue
+                ex, ey = Q[j, 0] - px, Q[j, 1] - py
+                if ex * ex + ey * ey <= r2:
+                    if found < len(out):
+                        out[found] = j
+                    found += 1
+    return found
+
+
+@njit(**_JIT)
+def pairs_within(P: np.ndarray, Q: np.ndarray, reach: float, same: bool):
+    """Every pair (i, j) with |Q[j] - P[i]| <= reach, found through a uniform grid of cells of
+    side ``reach`` (or more, for at most 2048 a side) over Q (O(len(P) + len(Q) + pairs) at constant density); ``same``: Q is P and
+    j == i is left out. Sorted by i (then by cell: the same order for the same points). Returns (src, dst, dx, dy, d, indptr) with
+    dx, dy = Q[dst] - P[src], d = sqrt(dx * dx + dy * dy) and indptr[i] the first pair of i."""
+    n, m = P.shape[0], Q.shape[0]
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    if n == 0 or m == 0 or not reach > 0:
+        z = np.zeros(0)
+        zi = np.zeros(0, dtype=np.int64)
+        return zi, zi.copy(), z, z.copy(), z.copy(), indptr
+    x0, y0 = Q[:, 0].min(), Q[:, 1].min()
+    size = max(reach, max(Q[:, 0].max() - x0, Q[:, 1].max() - y0) / 2048.0)  # >= reach: +-1 cell
+    nx = int((Q[:, 0].max() - x0) / size) + 1
+    ny = int((Q[:, 1].max() - y0) / size) + 1
+    start, order = _cells(Q, x0, y0, size, nx, ny)
+    r2 = reach * reach
+    cap = 16 * n + 64  # one pass while the pairs fit (~7 a robot at 2 robots per m^2), else two
+    dst = np.empty(cap, dtype=np.int64)
+    for i in range(n):
+        k = indptr[i]
+        indptr[i + 1] = k + _scan(P, Q, i, x0, y0, size, nx, ny, start, order, r2, same, dst[min(k, cap):])
+    k = indptr[n]
+    if k > cap:
+        dst = np.empty(k, dtype=np.int64)
+        for i in range(n):
+            _scan(P, Q, i, x0, y0, size, nx, ny, start, order, r2, same, dst[indptr[i]:indptr[i + 1]])
+    dst = dst[:k].copy()
+    src = np.empty(k, dtype=np.int64)
+    for i in range(n):
+        src[indptr[i]:indptr[i + 1]] = i
+    dx, dy, d = np.empty(k), np.empty(k), np.empty(k)
+    for p in range(k):
+        dx[p] = Q[dst[p], 0] - P[src[p], 0]
+        dy[p] = Q[dst[p], 1] - P[src[p], 1]
+        d[p] = math.sqrt(dx[p] * dx[p] + dy[p] * dy[p])
+    return src, dst, dx, dy, d, indptr
+
+
+@njit(**_JIT)
+def _segment_hits_rect(px, py, ux, uy, tmax, x0, x1, y0, y1) -> bool:
+    """world.geometry.segment_hits_rect for one segment and one rectangle."""
+    inx = px >= x0 and px <= x1
+    iny = py >= y0 and py <= y1
+    if ux == 0:
+        lo_x, hi_x = (-np.inf, np.inf) if inx else (np.inf, -np.inf)
+    else:
+        ax, bx = (x0 - px) / ux, (x1 - px) / ux
+        lo_x, hi_x = min(ax, bx), max(ax, bx)
+    if uy == 0:
+        lo_y, hi_y = (-np.inf, np.inf) if iny else (np.inf, -np.inf)
+    else:
+        ay, by = (y0 - py) / uy, (y1 - py) / uy
+        lo_y, hi_y = min(ay, by), max(ay, by)
+    enter = max(max(lo_x, lo_y), 0.0)
+    leave = min(min(hi_x, hi_y), tmax)
+    return enter <= leave and x0 <= x1 and y0 <= y1
+
+
+@njit(**_JIT)
+def segments_blocked(P, a, b, indptr, dst, dx, dy, box_indptr, box_id, boxes, r_in2, r_out2, eps,
+                     wall_lo, w, h):
+    """For each segment from robot a[k]'s centre to robot b[k]'s (P positions; the Neighbours
+    arrays indptr, dst, dx, dy of robot pairs and box_indptr, box_id of robot-box pairs; boxes
+    rows cx, cy, half): (blocked: another robot's circle, squared distance < r_in2, or a box
+    shrunk by eps surely crosses it; near: one is within eps of it, or a centre is within
+    ``wall_lo`` of the arena's edge, or the segment has no length) -- world.sight_vector.clear's
+    numbers, one pair at a time."""
+    npairs = a.shape[0]
+    blocked = np.zeros(npairs, dtype=np.bool_)
+    near = np.zeros(npairs, dtype=np.bool_)
+    for k in range(npairs):
+        i, j = a[k], b[k]
+        ax, ay = P[i, 0], P[i, 1]
+        Dx, Dy = P[j, 0] - ax, P[j, 1] - ay
+        len2 = Dx * Dx + Dy * Dy
+        hit, amb = False, len2 == 0.0
+        for pos in range(indptr[i], indptr[i + 1]):
+            if dst[pos] == j:
+                continue
+            wx, wy = dx[pos], dy[pos]
+            t = (wx * Dx + wy * Dy) / len2
+            t = min(max(t, 0.0), 1.0) if t == t else t  # np.clip: nan stays nan
+            ex, ey = wx - t * Dx, wy - t * Dy
+            d2 = ex * ex + ey * ey
+            if d2 < r_in2:
+                hit = True
+            elif d2 <= r_out2:
+                amb = True
+        for pos in range(box_indptr[i], box_indptr[i + 1]):
+            q = box_id[pos]
+            cx, cy, half = boxes[q, 0], boxes[q, 1], boxes[q, 2]
+            x0, x1, y0, y1 = cx - half, cx + half, cy - half, cy + half
+            if _segment_hits_rect(ax, ay, Dx, Dy, 1.0, x0 + eps, x1 - eps, y0 + eps, y1 - eps):
+                hit = True
+            elif _segment_hits_rect(ax, ay, Dx, Dy, 1.0, x0 - eps, x1 + eps, y0 - eps, y1 + eps):
+                amb = True
+        for q in (i, j):
+            x, y = P[q, 0], P[q, 1]
+            if x < wall_lo or x > w - wall_lo or y < wall_lo or y > h - wall_lo:
+                amb = True
+        blocked[k], near[k] = hit, amb
+    return blocked, near
+
+
+@njit(**_JIT)
+def _ray_rect(yes, amb, i, ux, uy, px, py, reach_in, reach_out, ri, ro, eps):
+    """One robot's six rays against one rectangle: surely hit (``ri`` shrunk by eps, each ray cut
+    at reach_in) into ``yes``, within eps (``ro`` grown by eps, cut at reach_out) into ``amb``."""
+    for q in range(6):
+        y = _segment_hits_rect(px, py, ux[q], uy[q], reach_in[q], ri[0] + eps, ri[1] - eps,
+                               ri[2] + eps, ri[3] - eps)
+        a = _segment_hits_rect(px, py, ux[q], uy[q], reach_out[q], ro[0] - eps, ro[1] + eps,
+                               ro[2] - eps, ro[3] + eps)
+        if y:
+            yes[i, q] = True
+        elif a:
+            amb[i, q] = True
+
+
+@njit(**_JIT)
+def ir_hits(P, A, alive, rel, reach, L, r, pad, eps, src, dx, dy, d, box_src, box_id, box_d, boxes,
+            wall_inner, wall_outer, wall_r, w, h):
+    """Every robot's six IR rays (headings A + rel) against the other robots' circles (the
+    Neighbours pairs src, dx, dy, d), the boxes (box_src, box_id, box_d; boxes rows cx, cy,
+    half) and the walls (wall_inner / wall_outer rectangles x0, x1, y0, y1): (yes, amb), (n, 6)
+    bool -- the ray surely meets something within its reach (``reach`` (n, 6): each ray's, from
+    the centre) and the decision is within eps of its threshold. L is the longest reach; only
+    live robots are cast. world.sensors_vector's ``_ir`` numbers, one candidate at a time."""
+    n = A.shape[0]
+    yes = np.zeros((n, 6), dtype=np.bool_)
+    amb = np.zeros((n, 6), dtype=np.bool_)
+    ux, uy = np.empty((n, 6)), np.empty((n, 6))
+    r_lo, r_hi = max(r - eps, 0.0), r + eps
+    r_in, r_out = r_lo * r_lo, r_hi * r_hi
+    reach_in, reach_out = np.empty((n, 6)), np.empty((n, 6))
+    for i in range(n):
+        for q in range(6):
+            ang = A[i] + rel[q]
+            ux[i, q], uy[i, q] = math.cos(ang), math.sin(ang)
+            reach_in[i, q] = max(reach[i, q] - eps, 0.0)
+            reach_out[i, q] = max(reach[i, q] + eps, 0.0)
+    for p in range(src.shape[0]):  # other robots, live or dead: ray vs circle
+        i = src[p]
+        if not (d[p] < L + r + pad and alive[i]):
+            continue
+        cx, cy = dx[p], dy[p]
+        for q in range(6):
+            proj = cx * ux[i, q] + cy * uy[i, q]
+            t = min(max(proj, 0.0), reach_in[i, q])
+            ex, ey = cx - t * ux[i, q], cy - t * uy[i, q]
+            if ex * ex + ey * ey < r_in:
+                yes[i, q] = True
+                continue
+            t = min(max(proj, 0.0), reach_out[i, q])
+            ex, ey = cx - t * ux[i, q], cy - t * uy[i, q]
+            if ex * ex + ey * ey <= r_out:
+                amb[i, q] = True
+    rect = np.empty(4)
+    sqrt2 = math.sqrt(2)
+    for p in range(box_src.shape[0]):  # boxes: ray vs rectangle
+        i, b = box_src[p], box_id[p]
+        half = boxes[b, 2]
+        if not (box_d[p] <= L + half * sqrt2 + pad and alive[i]):
+            continue
+        rect[0], rect[1] = boxes[b, 0] - half, boxes[b, 0] + half
+        rect[2], rect[3] = boxes[b, 1] - half, boxes[b, 1] + half
+        _ray_rect(yes, amb, i, ux[i], uy[i], P[i, 0], P[i, 1], reach_in[i], reach_out[i], rect, rect, eps)
+    near = L + wall_r + pad
+    for i in range(n):  # walls, for robots near them: ray vs the rectangles in and around each
+        if not alive[i]:
+            continue
+        x, y = P[i, 0], P[i, 1]
+        for k in range(4):
+            close = (y < near, x > w - near, y > h - near, x < near)[k]
+            if close:
+                _ray_rect(yes, amb, i, ux[i], uy[i], x, y, reach_in[i], reach_out[i], wall_inner[k],
+                          wall_outer[k], eps)
+    return yes, amb
