@@ -1,7 +1,7 @@
 """The world's vectorised fast path (world/sensors_vector.py) against its scalar definitions
 (world/sensors_scalar.py).
 
-Large colonies take every sensor reading and IR link from numpy arrays (pymunk.batch poses, k-d
+Large colonies take every sensor reading and IR link from numpy arrays (pymunk.batch poses, grid
 tree pairs, analytic ray casts); small ones (<= World.scalar_max live robots) from the scalar
 definitions, one robot at a time with exact pymunk queries. Both must take the same decisions,
 so the fast path is checked against the scalar one on dense random scenes, on placed scenes with

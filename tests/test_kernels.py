@@ -1,0 +1,66 @@
+"""The compiled loops of the vectorised path (world/kernels.py).
+
+The scalar sensors stay the reference: tests/test_world_scaling.py and tests/test_noise_model.py
+check every reading, link, collision and record of the vectorised path (whose loops these are)
+against them, at several N, with noise on, across deaths and checkpoint restores. Here: the
+neighbour grid against brute force, on point sets the colony rarely makes, and that those tests
+really ran compiled code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pega.core.interface import Action, Command
+from pega.world import World, WorldConfig
+from pega.world import kernels
+from pega.world.arena import config_for_density
+
+
+def _brute(P: np.ndarray, Q: np.ndarray, reach: float, same: bool) -> set[tuple[int, int]]:
+    d2 = ((Q[None, :, :] - P[:, None, :]) ** 2).sum(-1)
+    hit = d2 <= reach * reach
+    if same:
+        np.fill_diagonal(hit, False)
+    return set(zip(*np.nonzero(hit)))
+
+
+@pytest.mark.parametrize("n,m,spread,reach", [
+    (0, 5, 1.0, 0.5), (5, 0, 1.0, 0.5), (1, 1, 0.0, 0.1),  # empty sets, one point on one point
+    (300, 300, 10.0, 0.7), (300, 40, 10.0, 2.5),  # a colony and its boxes
+    (200, 200, 1e5, 0.3),  # far more cells a side than the grid holds: wider cells, same pairs
+    (400, 400, 2.0, 5.0),  # reach beyond the spread: every pair
+])
+def test_pairs_within_finds_every_pair_brute_force_finds(n, m, spread, reach):
+    rng = np.random.default_rng(n + m)
+    P = rng.random((n, 2)) * spread
+    Q = P.copy() if n == m else rng.random((m, 2)) * spread - spread / 4  # Q's grid need not cover P
+    same = n == m
+    src, dst, dx, dy, d, indptr = kernels.pairs_within(P, Q, reach, same)
+    assert set(zip(src.tolist(), dst.tolist())) == _brute(P, Q, reach, same)
+    assert len(set(zip(src.tolist(), dst.tolist()))) == len(src), "a pair twice"
+    assert np.all(np.diff(src) >= 0) and len(indptr) == n + 1 and indptr[-1] == len(src)
+    assert all(np.all(src[indptr[i]:indptr[i + 1]] == i) for i in range(n))
+    if len(src):  # the offsets and distances are the numbers numpy gives
+        assert np.array_equal(dx, Q[dst, 0] - P[src, 0]) and np.array_equal(dy, Q[dst, 1] - P[src, 1])
+        assert np.array_equal(d, np.sqrt(dx * dx + dy * dy))
+
+
+def test_pairs_within_puts_duplicate_points_in_pairs_both_ways():
+    P = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]])
+    src, dst, *_ = kernels.pairs_within(P, P, 0.1, True)
+    assert sorted(zip(src.tolist(), dst.tolist())) == [(i, j) for i in range(3) for j in range(3) if i != j]
+
+
+def test_a_vectorised_world_runs_the_compiled_loops():
+    """What the vectorised-path tests check is these kernels, compiled, not a Python fallback."""
+    cfg = config_for_density(WorldConfig(), 40, 2.0)
+    w = World(cfg, 40, np.random.default_rng(2))
+    w.scalar_max = 0
+    for t in range(6):
+        cmds = {i: Command(Action.FORWARD if i % 2 else Action.LEFT, beacon=True, tx=b"hi" if t == 0 else None)
+                for i in w.senses()}
+        w.step(cmds)
+    for kernel in (kernels.pairs_within, kernels.ir_hits, kernels.segments_blocked):
+        assert kernel.signatures, f"{kernel.__name__} never ran compiled"
