@@ -2,7 +2,7 @@
 (world/sensors_scalar.py).
 
 Large colonies take every sensor reading and IR link from numpy arrays (pymunk.batch poses, grid
-tree pairs, analytic ray casts); small ones (<= World.scalar_max live robots) from the scalar
+pairs, compiled ray casts: world.kernels); small ones (<= World.scalar_max live robots) from the scalar
 definitions, one robot at a time with exact pymunk queries. Both must take the same decisions,
 so the fast path is checked against the scalar one on dense random scenes, on placed scenes with
 robots exactly at the thresholds, with a huge decision margin (most decisions then go through the
