@@ -62,5 +62,6 @@ def test_a_vectorised_world_runs_the_compiled_loops():
         cmds = {i: Command(Action.FORWARD if i % 2 else Action.LEFT, beacon=True, tx=b"hi" if t == 0 else None)
                 for i in w.senses()}
         w.step(cmds)
-    for kernel in (kernels.pairs_within, kernels.ir_hits, kernels.segments_blocked):
+    for kernel in (kernels.pairs_within, kernels.ir_hits, kernels.segments_blocked, kernels.beacon_cones,
+                   kernels.link_cones):
         assert kernel.signatures, f"{kernel.__name__} never ran compiled"

@@ -245,3 +245,62 @@ def ir_hits(P, A, alive, rel, reach, L, r, pad, eps, src, dx, dy, d, box_src, bo
                 _ray_rect(yes, amb, i, ux[i], uy[i], x, y, reach_in[i], reach_out[i], wall_inner[k],
                           wall_outer[k], eps)
     return yes, amb
+
+
+@njit(**_JIT)
+def _wrap(a: float) -> float:
+    """world.geometry.wrap_np for one angle: a in [-pi, pi)."""
+    return np.remainder(a + math.pi, 2 * math.pi) - math.pi
+
+
+@njit(**_JIT)
+def beacon_cones(A, alive, beacon, src, dst, dx, dy, d, rng, pad, centre, half, eps):
+    """The robot pairs (src sensing, dst beaconing: ``beacon`` by id) within rng + pad: for each
+    such pair p (returned first), the beacon in src's left cone, in its right cone (and within
+    rng), and whether any of these decisions is within eps (angles: eps + 1e-13 |A|) of its
+    threshold -- world.sensors_vector's ``_beacons`` numbers, one pair at a time."""
+    m = src.shape[0]
+    pos = np.empty(m, dtype=np.int64)
+    in_l = np.empty(m, dtype=np.bool_)
+    in_r = np.empty(m, dtype=np.bool_)
+    amb = np.empty(m, dtype=np.bool_)
+    k = 0
+    for p in range(m):
+        i, j = src[p], dst[p]
+        if not (alive[i] and beacon[j] and d[p] <= rng + pad):
+            continue
+        rel = _wrap(math.atan2(dy[p], dx[p]) - A[i])
+        e = eps + 1e-13 * abs(A[i])
+        dl, dr = abs(rel - centre), abs(rel + centre)
+        pos[k] = p
+        in_l[k] = dl <= half and d[p] <= rng
+        in_r[k] = dr <= half and d[p] <= rng
+        amb[k] = (abs(d[p] - rng) <= eps or abs(dl - half) <= e or abs(dr - half) <= e
+                  or abs(abs(rel) - math.pi) <= e)
+        k += 1
+    return pos[:k].copy(), in_l[:k].copy(), in_r[:k].copy(), amb[:k].copy()
+
+
+@njit(**_JIT)
+def link_cones(A, alive, is_src, src, dst, dx, dy, d, rng, pad, facing, eps):
+    """The robot pairs (src transmitting: ``is_src`` by id, dst alive) within rng + pad: for each
+    such pair p (returned first), in range and both facing each other within ``facing``, and
+    whether any of these decisions is within eps (angles: eps + 1e-13 |A|) of its threshold --
+    world.links_vector's numbers, one pair at a time."""
+    m = src.shape[0]
+    pos = np.empty(m, dtype=np.int64)
+    ok = np.empty(m, dtype=np.bool_)
+    amb = np.empty(m, dtype=np.bool_)
+    k = 0
+    for p in range(m):
+        i, j = src[p], dst[p]
+        if not (is_src[i] and alive[j] and d[p] < rng + pad):
+            continue
+        b_s = abs(_wrap(math.atan2(dy[p], dx[p]) - A[i]))
+        b_d = abs(_wrap(math.atan2(-dy[p], -dx[p]) - A[j]))
+        pos[k] = p
+        ok[k] = d[p] < rng and b_s <= facing and b_d <= facing
+        amb[k] = (abs(d[p] - rng) <= eps or abs(b_s - facing) <= eps + 1e-13 * abs(A[i])
+                  or abs(b_d - facing) <= eps + 1e-13 * abs(A[j]))
+        k += 1
+    return pos[:k].copy(), ok[:k].copy(), amb[:k].copy()

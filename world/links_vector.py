@@ -1,7 +1,7 @@
 """The IR communication link over a whole colony at once: which live robots each transmitter
 reaches this loop, taking exactly the decisions of ScalarSensors.linked (range, both facing,
-line of sight). Split from world.sensors_vector, whose neighbour pairs and line-of-sight check
-it uses."""
+line of sight; the pairs' loop compiled: world.kernels.link_cones). Split from
+world.sensors_vector, whose neighbour pairs and line-of-sight check it uses."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from . import geometry as geo
-from .geometry import PAD, Neighbours, ang_eps, wrap_np
+from .geometry import PAD, Neighbours
 
 
 def links(vs, g: Neighbours, A: np.ndarray, sources: list[int]) -> dict[int, set[int]]:
@@ -22,14 +22,11 @@ def links(vs, g: Neighbours, A: np.ndarray, sources: list[int]) -> dict[int, set
     alive = vs._alive_mask()
     is_src = np.zeros(n, dtype=bool)
     is_src[sources] = True
-    rng, facing = cfg.link_range, math.radians(cfg.link_facing_deg)
-    m = is_src[g.src] & alive[g.dst] & (g.d < rng + PAD)
-    src, dst, d, dx, dy = g.src[m], g.dst[m], g.d[m], g.dx[m], g.dy[m]
-    b_s = np.abs(wrap_np(np.arctan2(dy, dx) - A[src]))
-    b_d = np.abs(wrap_np(np.arctan2(-dy, -dx) - A[dst]))
-    ok = (d < rng) & (b_s <= facing) & (b_d <= facing)
-    amb = (np.abs(d - rng) <= geo.EPS) | (np.abs(b_s - facing) <= ang_eps(A[src])) | \
-          (np.abs(b_d - facing) <= ang_eps(A[dst]))
+    from . import kernels  # numba: only the vectorised path pays for its import
+
+    pos, ok, amb = kernels.link_cones(A, alive, is_src, g.src, g.dst, g.dx, g.dy, g.d, cfg.link_range, PAD,
+                                      math.radians(cfg.link_facing_deg), geo.EPS)
+    src, dst = g.src[pos], g.dst[pos]
     out: dict[int, set[int]] = {s: set() for s in sources}
     for k in np.flatnonzero(amb).tolist():
         vs.fast_stats["link_exact"] += 1

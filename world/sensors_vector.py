@@ -211,18 +211,12 @@ class VectorSensors:
             return left, right
         beacon = np.zeros(n, dtype=bool)
         beacon[np.asarray(ids)[on]] = True
-        rng = cfg.beacon_range
-        m = alive[g.src] & beacon[g.dst] & (g.d <= rng + PAD)
-        src, dst, d = g.src[m], g.dst[m], g.d[m]
-        dx, dy = g.dx[m], g.dy[m]
-        centre, half = math.radians(cfg.beacon_centre_deg), math.radians(cfg.beacon_half_deg)
-        rel = wrap_np(np.arctan2(dy, dx) - A[src])
-        e = ang_eps(A[src])
-        dl, dr = np.abs(rel - centre), np.abs(rel + centre)
-        in_l = (dl <= half) & (d <= rng)
-        in_r = (dr <= half) & (d <= rng)
-        amb = (np.abs(d - rng) <= geo.EPS) | (np.abs(dl - half) <= e) | (np.abs(dr - half) <= e)
-        amb |= np.abs(np.abs(rel) - math.pi) <= e
+        from . import kernels  # numba: only the vectorised path pays for its import
+
+        pos, in_l, in_r, amb = kernels.beacon_cones(
+            A, alive, beacon, g.src, g.dst, g.dx, g.dy, g.d, cfg.beacon_range, PAD,
+            math.radians(cfg.beacon_centre_deg), math.radians(cfg.beacon_half_deg), geo.EPS)
+        src, dst = g.src[pos], g.dst[pos]
         for k in np.flatnonzero(amb).tolist():
             self.fast_stats["beacon_exact"] += 1
             in_l[k], in_r[k] = self.scalar.beacon_cones(int(src[k]), int(dst[k]))
