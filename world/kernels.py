@@ -43,34 +43,36 @@ def _cells(Q: np.ndarray, x0: float, y0: float, size: float, nx: int, ny: int):
     return count, order
 
 
-@njit(**_JIT)
-def _scan(P, Q, i, x0, y0, size, nx, ny, start, order, r2, same, out) -> int:
-    """The points of Q within sqrt(r2) of P[i], from the 3 x 3 cells around it: how many, each
-    written to ``out`` if it is long enough (an empty ``out``: count only)."""
-    px, py = P[i, 0], P[i, 1]
+@njit(inline="always", **_JIT)
+def _scan(i, px, py, Qx, Qy, order, start, x0, y0, size, nx, ny, r2, same, out, at, end) -> int:
+    """The points within sqrt(r2) of (px, py) (point i of P), from the 3 x 3 cells around it (Qx,
+    Qy: the points' coordinates in cell order; each row of three cells is one run of it): how
+    many, each written to out[at + k] while that is before ``end``."""
     cx, cy = int(math.floor((px - x0) / size)), int(math.floor((py - y0) / size))
+    lo_x, hi_x = max(cx - 1, 0), min(cx + 2, nx)
     found = 0
+    if lo_x >= hi_x:
+        return 0
     for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-            c = gy * nx + gx
-            for s in range(start[c], start[c + 1]):
+        for s in range(start[gy * nx + lo_x], start[gy * nx + hi_x]):
+            ex, ey = Qx[s] - px, Qy[s] - py
+            if ex * ex + ey * ey <= r2:
                 j = order[s]
                 if same and j == i:
                     continue
-                ex, ey = Q[j, 0] - px, Q[j, 1] - py
-                if ex * ex + ey * ey <= r2:
-                    if found < len(out):
-                        out[found] = j
-                    found += 1
+                if at + found < end:
+                    out[at + found] = j
+                found += 1
     return found
 
 
 @njit(**_JIT)
 def pairs_within(P: np.ndarray, Q: np.ndarray, reach: float, same: bool):
     """Every pair (i, j) with |Q[j] - P[i]| <= reach, found through a uniform grid of cells of
-    side ``reach`` (or more, for at most 2048 a side) over Q (O(len(P) + len(Q) + pairs) at constant density); ``same``: Q is P and
-    j == i is left out. Sorted by i (then by cell: the same order for the same points). Returns (src, dst, dx, dy, d, indptr) with
-    dx, dy = Q[dst] - P[src], d = sqrt(dx * dx + dy * dy) and indptr[i] the first pair of i."""
+    side ``reach`` (or more, for at most 2048 a side) over Q (O(len(P) + len(Q) + pairs) at
+    constant density); ``same``: Q is P and j == i is left out. Sorted by i (then by cell: the
+    same order for the same points). Returns (src, dst, dx, dy, d, indptr) with dx, dy =
+    Q[dst] - P[src], d = sqrt(dx * dx + dy * dy) and indptr[i] the first pair of i."""
     n, m = P.shape[0], Q.shape[0]
     indptr = np.zeros(n + 1, dtype=np.int64)
     if n == 0 or m == 0 or not reach > 0:
@@ -82,21 +84,27 @@ def pairs_within(P: np.ndarray, Q: np.ndarray, reach: float, same: bool):
     nx = int((Q[:, 0].max() - x0) / size) + 1
     ny = int((Q[:, 1].max() - y0) / size) + 1
     start, order = _cells(Q, x0, y0, size, nx, ny)
+    Qx, Qy = np.empty(m), np.empty(m)
+    for s in range(m):
+        Qx[s], Qy[s] = Q[order[s], 0], Q[order[s], 1]
     r2 = reach * reach
     cap = 16 * n + 64  # one pass while the pairs fit (~7 a robot at 2 robots per m^2), else two
     dst = np.empty(cap, dtype=np.int64)
     for i in range(n):
         k = indptr[i]
-        indptr[i + 1] = k + _scan(P, Q, i, x0, y0, size, nx, ny, start, order, r2, same, dst[min(k, cap):])
+        indptr[i + 1] = k + _scan(i, P[i, 0], P[i, 1], Qx, Qy, order, start, x0, y0, size, nx, ny, r2, same,
+                                  dst, k, cap)
     k = indptr[n]
     if k > cap:
         dst = np.empty(k, dtype=np.int64)
         for i in range(n):
-            _scan(P, Q, i, x0, y0, size, nx, ny, start, order, r2, same, dst[indptr[i]:indptr[i + 1]])
+            _scan(i, P[i, 0], P[i, 1], Qx, Qy, order, start, x0, y0, size, nx, ny, r2, same,
+                  dst, indptr[i], indptr[i + 1])
     dst = dst[:k].copy()
     src = np.empty(k, dtype=np.int64)
     for i in range(n):
-        src[indptr[i]:indptr[i + 1]] = i
+        for p in range(indptr[i], indptr[i + 1]):
+            src[p] = i
     dx, dy, d = np.empty(k), np.empty(k), np.empty(k)
     for p in range(k):
         dx[p] = Q[dst[p], 0] - P[src[p], 0]
@@ -171,7 +179,7 @@ def segments_blocked(P, a, b, indptr, dst, dx, dy, box_indptr, box_id, boxes, r_
     return blocked, near
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _ray_rect(yes, amb, i, ux, uy, px, py, reach_in, reach_out, ri, ro, eps):
     """One robot's six rays against one rectangle: surely hit (``ri`` shrunk by eps, each ray cut
     at reach_in) into ``yes``, within eps (``ro`` grown by eps, cut at reach_out) into ``amb``."""
