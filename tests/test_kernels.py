@@ -63,5 +63,6 @@ def test_a_vectorised_world_runs_the_compiled_loops():
                 for i in w.senses()}
         w.step(cmds)
     for kernel in (kernels.pairs_within, kernels.ir_hits, kernels.segments_blocked, kernels.beacon_cones,
+                   kernels.contact_gaps,
                    kernels.link_cones):
         assert kernel.signatures, f"{kernel.__name__} never ran compiled"

@@ -312,3 +312,42 @@ def link_cones(A, alive, is_src, src, dst, dx, dy, d, rng, pad, facing, eps):
                   or abs(b_d - facing) <= eps + 1e-13 * abs(A[j]))
         k += 1
     return pos[:k].copy(), ok[:k].copy(), amb[:k].copy()
+
+
+@njit(**_JIT)
+def contact_gaps(P, alive, src, d, box_src, box_id, boxes, wall_seg, light_x, light_y, lamp_r, r, wall_r,
+                 pad, eps):
+    """Every robot's bumper from the poses P alone: (yes: some gap to another robot, the lamp, a
+    wall segment or a box is below -eps; amb: one is within eps of zero), by id -- world.
+    sensors_vector's ``_bumper`` numbers, one gap at a time (the caller keeps live robots)."""
+    n = P.shape[0]
+    yes = np.zeros(n, dtype=np.bool_)
+    amb = np.zeros(n, dtype=np.bool_)
+
+    for p in range(src.shape[0]):  # other robots
+        i = src[p]
+        if alive[i] and d[p] < 2 * r + pad:
+            gap = d[p] - 2 * r
+            yes[i] |= gap < -eps
+            amb[i] |= abs(gap) <= eps
+    for i in range(n):
+        px, py = P[i, 0], P[i, 1]
+        gap = math.hypot(px - light_x, py - light_y) - (lamp_r + r)
+        yes[i] |= gap < -eps
+        amb[i] |= abs(gap) <= eps
+        for k in range(wall_seg.shape[0]):
+            x0, y0, x1, y1 = wall_seg[k, 0], wall_seg[k, 1], wall_seg[k, 2], wall_seg[k, 3]
+            sx, sy = x1 - x0, y1 - y0
+            t = ((px - x0) * sx + (py - y0) * sy) / (sx * sx + sy * sy)
+            t = min(max(t, 0.0), 1.0)
+            gap = math.hypot(px - x0 - t * sx, py - y0 - t * sy) - (wall_r + r)
+            yes[i] |= gap < -eps
+            amb[i] |= abs(gap) <= eps
+    for p in range(box_src.shape[0]):  # boxes
+        i, b = box_src[p], box_id[p]
+        qx = max(abs(P[i, 0] - boxes[b, 0]) - boxes[b, 2], 0.0)
+        qy = max(abs(P[i, 1] - boxes[b, 1]) - boxes[b, 2], 0.0)
+        gap = math.hypot(qx, qy) - r
+        yes[i] |= gap < -eps
+        amb[i] |= abs(gap) <= eps
+    return yes, amb

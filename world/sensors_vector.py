@@ -253,26 +253,11 @@ class VectorSensors:
                 self.fast_stats["bumper_exact"] += 1
                 out[i] = self.scalar.bumper(i)
             return out
-        gaps = []  # (robot, gap) candidates: gap < 0 is a contact
-        m = alive[g.src] & (g.d < 2 * r + PAD)
-        gaps.append((g.src[m], g.d[m] - 2 * r))
+        from . import kernels  # numba: only the vectorised path pays for its import
+
         lx, ly = self.scalar.light
-        gaps.append((np.arange(n), np.hypot(P[:, 0] - lx, P[:, 1] - ly) - (cfg.lamp_radius + r)))
-        for x0, y0, x1, y1 in self._wall_seg:
-            sx, sy = x1 - x0, y1 - y0
-            t = np.clip(((P[:, 0] - x0) * sx + (P[:, 1] - y0) * sy) / (sx * sx + sy * sy), 0.0, 1.0)
-            gaps.append((np.arange(n), np.hypot(P[:, 0] - x0 - t * sx, P[:, 1] - y0 - t * sy) - (WALL_R + r)))
-        if len(g.box_src):
-            bb = self._boxes[g.box_id]
-            qx = np.maximum(np.abs(P[g.box_src, 0] - bb[:, 0]) - bb[:, 2], 0.0)
-            qy = np.maximum(np.abs(P[g.box_src, 1] - bb[:, 1]) - bb[:, 2], 0.0)
-            gaps.append((g.box_src, np.hypot(qx, qy) - r))
-        i = np.concatenate([k for k, _ in gaps])
-        gap = np.concatenate([v for _, v in gaps])
-        yes = np.zeros(n, dtype=bool)
-        amb = np.zeros(n, dtype=bool)
-        yes[i[gap < -geo.EPS]] = True
-        amb[i[np.abs(gap) <= geo.EPS]] = True
+        yes, amb = kernels.contact_gaps(P, alive, g.src, g.d, g.box_src, g.box_id, self._boxes, self._wall_seg,
+                                        lx, ly, cfg.lamp_radius, r, WALL_R, PAD, geo.EPS)
         out = yes & alive
         for k in np.flatnonzero(amb & ~yes & alive).tolist():
             self.fast_stats["bumper_exact"] += 1
