@@ -64,5 +64,16 @@ def test_a_vectorised_world_runs_the_compiled_loops():
         w.step(cmds)
     for kernel in (kernels.pairs_within, kernels.ir_hits, kernels.segments_blocked, kernels.beacon_cones,
                    kernels.contact_gaps,
-                   kernels.link_cones):
+                   kernels.link_cones, kernels.cos_sin):
         assert kernel.signatures, f"{kernel.__name__} never ran compiled"
+
+
+def test_cos_sin_are_the_bits_of_pythons_math():
+    """The motors' headings: the compiled cos and sin must be the C library's, as math's, bit for
+    bit (the scalar path drives with math.cos / math.sin), also far from [-pi, pi)."""
+    import math
+
+    rng = np.random.default_rng(4)
+    a = np.concatenate([rng.uniform(-4, 4, 20000), rng.uniform(-1e4, 1e4, 20000), [0.0, -0.0, math.pi, 1e-300]])
+    c, s = kernels.cos_sin(a)
+    assert c.tolist() == [math.cos(x) for x in a.tolist()] and s.tolist() == [math.sin(x) for x in a.tolist()]

@@ -351,3 +351,12 @@ def contact_gaps(P, alive, src, d, box_src, box_id, boxes, wall_seg, light_x, li
         yes[i] |= gap < -eps
         amb[i] |= abs(gap) <= eps
     return yes, amb
+
+
+@njit(**_JIT)
+def cos_sin(a: np.ndarray):
+    """math.cos and math.sin of every angle of ``a`` (the C library's, as Python's math calls)."""
+    c, s = np.empty(a.shape[0]), np.empty(a.shape[0])
+    for k in range(a.shape[0]):
+        c[k], s[k] = math.cos(a[k]), math.sin(a[k])
+    return c, s

@@ -306,10 +306,11 @@ class VectorSensors:
             seen, cos, sin = self._fwd_angle, self._fwd_cos, self._fwd_sin
             new = fwd[A[fwd].view(np.int64) != seen[fwd].view(np.int64)]
             if len(new):
-                angles = A[new].tolist()
+                from . import kernels  # numba: only the vectorised path pays for its import
+
+                angles = A[new]
                 seen[new] = angles
-                cos[new] = [math.cos(a) for a in angles]
-                sin[new] = [math.sin(a) for a in angles]
+                cos[new], sin[new] = kernels.cos_sin(angles)
             rows, vs = row[fwd], speed[fwd]
             rec[rows, vo] = vs * cos[fwd]
             rec[rows, vo + 1] = vs * sin[fwd]
