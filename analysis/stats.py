@@ -22,6 +22,22 @@ def first_last(fitness: np.ndarray, k: int = K) -> tuple[np.ndarray, np.ndarray]
     return np.nanmean(fitness[:, :k], axis=1), np.nanmean(fitness[:, -k:], axis=1)
 
 
+def binom_at_least(k: int, n: int, p: float) -> float:
+    """P(X >= k) for X ~ Binomial(n, p), summed term by term in logs (math.lgamma; relative error
+    ~1e-12): scipy.stats.binom.sf(k - 1, n, p) without scipy.stats' ~1.5 s import, which a
+    single run's report would otherwise pay for this one number."""
+    if k <= 0:
+        return 1.0
+    if k > n or p <= 0.0:
+        return 0.0
+    if p >= 1.0:
+        return 1.0
+    lp, lq, ln = math.log(p), math.log1p(-p), math.lgamma(n + 1)
+    total = math.fsum(math.exp(ln - math.lgamma(j + 1) - math.lgamma(n - j + 1) + j * lp + (n - j) * lq)
+                      for j in range(k, n + 1))
+    return min(total, 1.0)
+
+
 def paired_wilcoxon(last: np.ndarray, first: np.ndarray) -> float:
     """One-sided p that last > first (NaN when there are too few runs or no differences).
     scipy's method "auto": for up to 50 pairs an exact p (zero differences dropped; with tied

@@ -13,6 +13,8 @@ import numpy as np
 
 from pega.core.genome import Layout
 
+from .stats import binom_at_least
+
 LABELS = {
     "light_front": "Strongest light ahead", "light_left": "Strongest light on left",
     "light_right": "Strongest light on right", "light_back": "Strongest light behind",
@@ -140,8 +142,6 @@ def paper_choice_p(layout: Layout, counts: Mapping[str, Mapping[str, int]], task
     """Per row of the paper's table: the one-sided binomial p of the paper's majority choice being
     acquired at least as often as it was, were the strings uniformly random under ``decode``.
     Optimistic: strings of one run share genes, so they are not independent draws."""
-    from scipy.stats import binom  # here: scipy.stats only where a p is computed
-
     paper = PAPER.get(task, {})
     probs = choice_probabilities(layout, decode)
     out = {}
@@ -150,7 +150,7 @@ def paper_choice_p(layout: Layout, counts: Mapping[str, Mapping[str, int]], task
             k = int(np.argmax(paper[f.name]))
             c = counts.get(f.name, {})
             n = sum(c.values())
-            out[f.name] = float(binom.sf(c.get(f.choices[k], 0) - 1, n, float(probs[f.name][k])))
+            out[f.name] = binom_at_least(c.get(f.choices[k], 0), n, float(probs[f.name][k]))
     return out
 
 

@@ -72,6 +72,18 @@ def test_association_counts_use_the_given_decoding():
     assert tables.association_counts(layout, [spare], _clamp(layout))["ir_none"] == Counter(right=1)
 
 
+def test_binomial_tail_is_scipys_without_importing_it():
+    from scipy.stats import binom
+
+    from pega.analysis.stats import binom_at_least
+
+    cases = [(k, n, p) for n in (0, 1, 7, 40, 160, 2000) for k in (-1, 0, 1, n // 3, n // 2, n, n + 1)
+             for p in (0.0, 1e-6, 0.125, 1 / 3, 0.5, 0.9, 1.0)]
+    for k, n, p in cases:
+        want = float(binom.sf(k - 1, n, p))
+        assert binom_at_least(k, n, p) == pytest.approx(want, rel=1e-9, abs=1e-250), (k, n, p)
+
+
 def test_paper_matches_counts_rows_on_a_hand_made_table():
     layout = get_task("avoidance").layout  # paper table 2: both->right, left->right, right->left, none->fwd
     table = {"ir_both": Counter(forward=3, left=5, right=12),   # right: matches
