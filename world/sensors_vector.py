@@ -1,10 +1,10 @@
-"""The vectorised path: every robot's readings, IR links and motors as numpy array operations.
+"""The vectorised path: every robot's readings, IR links and motors over the whole colony at once.
 
 Poses are read in one call (``pymunk.batch``), candidate pairs come from a uniform grid of the
-robot centres and of the box centres (``world.geometry.neighbours``, compiled: world.kernels), and bearings, cones, ranges, ray
-casts (ray vs circle, ray vs axis-aligned box or wall) and line-of-sight tests are array
-operations. Per loop it costs O(N) plus the pairs within the longest range (about 7 per robot at
-2 robots per m²).
+robot centres and of the box centres (``world.geometry.neighbours``), and bearings, cones, ranges,
+ray casts (ray vs circle, ray vs axis-aligned box or wall) and line-of-sight tests are compiled
+loops over those pairs and rays (world.kernels) or numpy array operations. Per loop it costs O(N)
+plus the pairs within the longest range (about 7 per robot at 2 robots per m²).
 
 Contract: the same decisions as ``world.sensors_scalar``, bit for bit. Every vectorised decision
 is a comparison of a computed quantity with a threshold (a distance with a range, a bearing with a
@@ -28,8 +28,8 @@ was moved by hand (tests place bodies directly), before the first step and after
 has no arbiters with static shapes), ``each_arbiter`` answers for every robot.
 
 Caches (batch buffers, the last neighbour structure, the contact poses) are owned by
-``VectorSensors``, left out of its pickle and rebuilt on load (body ids are addresses, buffers and
-trees do not pickle, a restored space has no arbiters yet).
+``VectorSensors``, left out of its pickle and rebuilt on load (body ids are addresses, buffers do
+not pickle, a restored space has no arbiters yet).
 """
 
 from __future__ import annotations
