@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -73,3 +75,14 @@ def test_a_cell_that_cannot_resume_stops_everything_before_any_run(tmp_path):
     with pytest.raises(ConfigError, match="another configuration"):
         run_cells(cells, 2)
     assert not (cells[0].out / "runs").exists(), "the first cell ran before the second was checked"
+
+
+def test_the_pools_fork_server_never_loads_zenoh():
+    """Pool workers are forked from a server that imported POOL_PRELOAD (deploy.processes): a
+    process with Zenoh's threads must never be forked, so those modules must not load it."""
+    code = ("import sys; from pega.deploy.processes import POOL_PRELOAD\n"
+            "for m in POOL_PRELOAD: __import__(m)\n"
+            "print(sorted(k for k in ('zenoh', 'numba') if k in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]", "the pool's fork server would load " + out.stdout
