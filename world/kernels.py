@@ -80,9 +80,9 @@ def pairs_within(P: np.ndarray, Q: np.ndarray, reach: float, same: bool):
         zi = np.zeros(0, dtype=np.int64)
         return zi, zi.copy(), z, z.copy(), z.copy(), indptr
     x0, y0 = Q[:, 0].min(), Q[:, 1].min()
-    size = max(reach, max(Q[:, 0].max() - x0, Q[:, 1].max() - y0) / 2048.0)  # >= reach: +-1 cell
-    nx = int((Q[:, 0].max() - x0) / size) + 1
-    ny = int((Q[:, 1].max() - y0) / size) + 1
+    wx, wy = Q[:, 0].max() - x0, Q[:, 1].max() - y0  # the points' extent
+    size = max(reach, max(wx, wy) / 2048.0)  # >= reach: +-1 cell
+    nx, ny = int(wx / size) + 1, int(wy / size) + 1
     start, order = _cells(Q, x0, y0, size, nx, ny)
     Qx, Qy = np.empty(m), np.empty(m)
     for s in range(m):
@@ -261,11 +261,17 @@ def _wrap(a: float) -> float:
     return np.remainder(a + math.pi, 2 * math.pi) - math.pi
 
 
+@njit(inline="always", **_JIT)
+def _ang_eps(eps: float, a: float) -> float:
+    """world.geometry.ang_eps for one heading: the margin of an angle computed from it."""
+    return eps + 1e-13 * abs(a)
+
+
 @njit(**_JIT)
 def beacon_cones(A, alive, beacon, src, dst, dx, dy, d, rng, pad, centre, half, eps):
     """The robot pairs (src sensing, dst beaconing: ``beacon`` by id) within rng + pad: for each
     such pair p (returned first), the beacon in src's left cone, in its right cone (and within
-    rng), and whether any of these decisions is within eps (angles: eps + 1e-13 |A|) of its
+    rng), and whether any of these decisions is within eps (angles: ``_ang_eps``) of its
     threshold -- world.sensors_vector's ``_beacons`` numbers, one pair at a time."""
     m = src.shape[0]
     pos = np.empty(m, dtype=np.int64)
@@ -278,7 +284,7 @@ def beacon_cones(A, alive, beacon, src, dst, dx, dy, d, rng, pad, centre, half, 
         if not (alive[i] and beacon[j] and d[p] <= rng + pad):
             continue
         rel = _wrap(math.atan2(dy[p], dx[p]) - A[i])
-        e = eps + 1e-13 * abs(A[i])
+        e = _ang_eps(eps, A[i])
         dl, dr = abs(rel - centre), abs(rel + centre)
         pos[k] = p
         in_l[k] = dl <= half and d[p] <= rng
@@ -293,7 +299,7 @@ def beacon_cones(A, alive, beacon, src, dst, dx, dy, d, rng, pad, centre, half, 
 def link_cones(A, alive, is_src, src, dst, dx, dy, d, rng, pad, facing, eps):
     """The robot pairs (src transmitting: ``is_src`` by id, dst alive) within rng + pad: for each
     such pair p (returned first), in range and both facing each other within ``facing``, and
-    whether any of these decisions is within eps (angles: eps + 1e-13 |A|) of its threshold --
+    whether any of these decisions is within eps (angles: ``_ang_eps``) of its threshold --
     world.links_vector's numbers, one pair at a time."""
     m = src.shape[0]
     pos = np.empty(m, dtype=np.int64)
@@ -308,8 +314,8 @@ def link_cones(A, alive, is_src, src, dst, dx, dy, d, rng, pad, facing, eps):
         b_d = abs(_wrap(math.atan2(-dy[p], -dx[p]) - A[j]))
         pos[k] = p
         ok[k] = d[p] < rng and b_s <= facing and b_d <= facing
-        amb[k] = (abs(d[p] - rng) <= eps or abs(b_s - facing) <= eps + 1e-13 * abs(A[i])
-                  or abs(b_d - facing) <= eps + 1e-13 * abs(A[j]))
+        amb[k] = (abs(d[p] - rng) <= eps or abs(b_s - facing) <= _ang_eps(eps, A[i])
+                  or abs(b_d - facing) <= _ang_eps(eps, A[j]))
         k += 1
     return pos[:k].copy(), ok[:k].copy(), amb[:k].copy()
 
