@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pega.deploy.processes import pool_context
-from pega.schemas.config import ColonyConfig, to_toml
+from pega.schemas.config import ColonyConfig, ConfigError, to_toml
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,9 +42,12 @@ def run_cells(cells: Sequence[Cell], jobs: int, on_done: Callable[[Cell, dict, f
     is called as each cell's last run ends (in cell order), ``on_run()`` after every run.
 
     On an exception or KeyboardInterrupt the queued runs are cancelled, the runs already finished
-    are merged into their cells' summaries (so a resume keeps them), and the exception goes on."""
+    are merged into their cells' summaries (so a resume keeps them), and the exception goes on.
+    Every run's arena is laid out first (``check_layouts``): a cell that cannot hold its layout
+    stops the command before any run starts."""
     from pega.deploy.launcher import launch
 
+    check_layouts(cells)
     last = time.perf_counter()
     if not pooled(cells, jobs):
         for c in cells:
@@ -55,6 +58,18 @@ def run_cells(cells: Sequence[Cell], jobs: int, on_done: Callable[[Cell, dict, f
             last = now
         return
     _run_pooled(cells, jobs, on_done, on_run, last)
+
+
+def check_layouts(cells: Sequence[Cell]) -> None:
+    """ConfigError (one line, naming the cell and run) unless every run of every cell can lay out
+    its arena (deploy.runner.check_layout: the draws each run's world will make)."""
+    from pega.deploy.runner import check_layout
+
+    for c in cells:
+        try:
+            check_layout(c.cfg)
+        except ConfigError as exc:
+            raise ConfigError(f"{c.label}: {exc}") from None
 
 
 def _run_pooled(cells, jobs, on_done, on_run, last: float) -> None:

@@ -311,6 +311,11 @@ def test_ablate_runs_every_cell_and_resumes_without_redoing(tmp_path):
     _one_line_error(pega("ablate", "avoidance", "--set", "brain.nope=1", "--out", tmp_path / "x"), "brain.nope")
     _one_line_error(pega("ablate", "avoidance", "--set", "brain.r=2", "--out", tmp_path / "x"), "brain.r")
     _one_line_error(pega("ablate", "avoidance,juggling", "--out", tmp_path / "x"), "juggling")
+    # half the arena's side cannot hold selection's obstacle in run 0: refused before any run starts
+    small = tmp_path / "small"
+    _one_line_error(pega("ablate", "phototaxis,selection", "--set", "run.density=0.8888888888888888", "--runs", 1,
+                         "--out", small, "--quiet"), "selection", "run 0", "cannot place")
+    assert not list(small.rglob("generations.jsonl"))
 
 
 @covers("reeval")
