@@ -26,14 +26,16 @@ from pega.core.config import BrainConfig
 
 from .conftest import ip
 
-ROBOTS, GENERATIONS, SEED = 4, 20, 5
+ROBOTS, GENERATIONS, SEED = 4, 12, 5
 CUT_OFF = (2, 3)
 CUT_S, LIMIT_S = 5.0, 2.0
 TICK_S = 0.1
 # long generations (~50 s simulated): robots 0 and 1 must not finish the run while 2 and 3 are away.
-# 20 of them (30 before): with both cores busy elsewhere the cut came at 9.4 s and the run ended at
-# 68.5 s (12,293 ticks; 30 generations: 7.9 s and 90.9 s), so even at 4 times that speed the run
-# outlasts the cut by more than twice the 5 s partition and its 2 s limit
+# 12 of them (20 before, 30 before that): with 20, both cores busy elsewhere, the cut came at 9.4 s
+# and the run ended at 68.5 s (12,293 ticks); on an idle machine (2026-12-21) at 5.3 s and 37.9 s,
+# ~1.6 s a generation. With 12 the run ends ~20 s after the cut when idle (~36 s loaded), still
+# three times the 5 s partition and its 2 s limit, and leaves the cut-off robots ~9 generations
+# after they rejoin
 # best_kept = "max": the checks below follow a best that only ever rises (the partition is the subject here)
 TOML = f"[brain]\neval_s = 30.0\nseek_s = 30.0\nbest_kept = \"max\"\n[run]\nstate_hz = 5.0\ntick_s = {TICK_S}\n"
 MEMBERSHIP = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) world: robot (\d+) (died|rejoined)\b"
