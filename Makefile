@@ -9,7 +9,10 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
+	@# pip would byte-compile the ~10k installed files one by one (~25 s of the install); compileall does
+	@# the same on every core. Like pip, a file that does not compile does not fail the install.
+	$(BIN)/python -m compileall -q -j 0 "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')" > /dev/null || true
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -18,6 +21,10 @@ run: $(STAMP)
 
 # Two passes: everything else on both cores (pytest-xdist, pyproject's addopts), then the few tests
 # with wall-clock limits alone, so that no other test's load can make them miss a deadline.
+# PYTHONDONTWRITEBYTECODE emptied: the suite starts ~250 Python processes, which would otherwise each
+# compile the project's sources again (~0.2 s each); the .pyc files go to the checkout's
+# __pycache__ folders (git-ignored).
+test: export PYTHONDONTWRITEBYTECODE =
 test: $(STAMP)
 	$(BIN)/python -m pytest -m "not serial"
 	$(BIN)/python -m pytest -m serial -n 0
