@@ -2,8 +2,9 @@
 
 Asks the launcher (over the router at --connect) for the colony's configuration and current run,
 starts one robot process per id for that run, waits for them to leave (they exit on the world's
-end), and repeats for the following runs until the launcher says the colony is finished or goes
-quiet for --idle seconds. For a secure colony (`pega run --secure`), --credentials-dir holds
+end), and repeats for the following runs until the launcher says the colony is finished, or
+leaves (its liveliness token gone) after at least one run served, or goes quiet for --idle
+seconds. For a secure colony (`pega run --secure`), --credentials-dir holds
 robot-K.json for each id run here (copied from the world host's DIR/secrets/); with a ``tls/``
 --connect (`pega run --secure --tls`) also ca.crt, robot-K.crt and robot-K.key.
 """
@@ -50,6 +51,13 @@ def query_config(session, colony: str) -> dict | None:
     return None
 
 
+def launcher_gone(session, colony: str) -> bool:
+    """No launcher of ``colony`` holds its liveliness token (keys.launcher_alive) on the router."""
+    from pega.services import keys
+
+    return not any(r.ok is not None for r in session.liveliness().get(keys.launcher_alive(colony), timeout=1.0))
+
+
 def credentials_for(credentials_dir: Path | None, robot: int, connect: str = "") -> list[str]:
     """``--credentials DIR/robot-K.json`` for a secure colony's robot K (checked, and its TLS files
     for a ``tls/`` endpoint), else nothing."""
@@ -93,9 +101,13 @@ def robots_main(connect: str, colony: str, ids_text: str, idle_s: float, log,
             now = time.monotonic()
             if info is None or info["finished"] or info["run"] is None or info["run"] == last_run:
                 if info is not None and info["finished"]:
+                    log(f"colony {colony!r} is over: its launcher says so")
                     break
                 if info is not None:
                     quiet_since = now
+                elif served and launcher_gone(session, colony):
+                    log(f"colony {colony!r} is over: its launcher left")  # (no --idle wait)
+                    break
                 if now - quiet_since > idle_s:
                     if served == 0:
                         log(f"no colony {colony!r} answered at {connect} for {idle_s:.0f} s")

@@ -191,7 +191,7 @@ def test_remote_robot_with_monitor_and_view_attached(tmp_path, fast, reaper):
     _, err = world.communicate(timeout=240)
     assert world.returncode == 0, err
     assert {r["robot"] for r in read_records(out / "generations.jsonl")} == {0, 1}
-    assert "robot" in robots.stderr or robots.stderr == ""
+    assert "colony 'cmds' is over" in robots.stderr  # it saw the colony end, not 8 s (--idle) without a run
     mon_out, mon_err = mon.communicate(timeout=60)
     assert mon.returncode == 0, mon_err
     assert "colony cmds" in mon_out
