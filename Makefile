@@ -10,9 +10,11 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
-	@# pip would byte-compile the ~10k installed files one by one (~25 s of the install); compileall does
-	@# the same on every core. Like pip, a file that does not compile does not fail the install.
-	$(BIN)/python -m compileall -q -j 0 "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')" > /dev/null || true
+	@# pip would byte-compile the ~7k installed files one by one (~25 s of the install); compileall does
+	@# it on every core, and skips the dependencies' own test folders (2.7k files nothing here imports;
+	@# Python compiles them if they are ever run). Like pip, a file that does not compile does not fail
+	@# the install.
+	$(BIN)/python -m compileall -q -j 0 -x '/tests?/' "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')" > /dev/null || true
 	touch $(STAMP)
 
 run: $(STAMP)
