@@ -91,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first-runs", type=int, default=None, metavar="K", help="the baseline's first K runs")
     ap.add_argument("ablations", type=Path, nargs="+", help="ablation directories (pega ablate --out)")
     args = ap.parse_args(argv)
+    if args.first_runs is not None and args.first_runs < 1:
+        ap.error(f"--first-runs: {args.first_runs} is not a positive number of runs")
     try:
         base = baseline_rows(args.baseline, args.first_runs)
         cells = {cell: row for d in args.ablations for cell, row in ablation_rows(d).items()}
