@@ -194,8 +194,12 @@ def run_colony(
                 finished.add(rid)
         world.step(commands)
         if commands:
-            counts = Counter(c.phase for c in commands.values())
-            major = max(counts, key=counts.__getitem__)
+            phases = [c.phase for c in commands.values()]
+            if len(set(phases)) == 1:  # (the usual case: Counter's cost, per tick, for nothing)
+                major = phases[0]
+            else:
+                counts = Counter(phases)
+                major = max(counts, key=counts.__getitem__)
             now = time.perf_counter()
             phase_wall[major] += now - t_tick
             phase_ticks[major] += 1

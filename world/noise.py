@@ -86,6 +86,10 @@ def ir_thresholds(cfg: WorldConfig, u: np.ndarray | None) -> np.ndarray | None:
     """Each robot's (left, right) effective IR threshold this loop (m), (n, 2); None without jitter."""
     if u is None or cfg.ir_range_jitter <= 0:
         return None
+    if len(u) <= SMALL:  # the same operations element by element (ndtri's scalar loop is its array loop)
+        j, t, r = cfg.ir_range_jitter, cfg.ir_threshold, cfg.ir_range
+        return np.array([[min(max(t - j * float(ndtri(max(x, 1e-300))), 0.0), r) for x in row]
+                         for row in u[:, :2].tolist()])
     e = cfg.ir_range_jitter * ndtri(np.maximum(u[:, :2], 1e-300))  # e ~ N(0, jitter^2); u < 1 always
     return np.minimum(np.maximum(cfg.ir_threshold - e, 0.0), cfg.ir_range)  # = np.clip, without its overhead
 

@@ -32,6 +32,8 @@ class ScalarSensors:
     #: The box obstacles as (x, y, half) for ``ir``'s quick test; None (a world checkpointed
     #: before it existed): no quick test, every ray is cast.
     boxes = None
+    #: Every body's (positions, angles) while the world reads a loop's senses (``hold``), else None.
+    _held = None
 
     def __init__(self, cfg: WorldConfig, space: pymunk.Space, bodies: list[pymunk.Body],
                  shapes: list[pymunk.Circle], commands: dict[int, Command], alive: set[int],
@@ -44,6 +46,23 @@ class ScalarSensors:
         self.ir_rays = ((a - c, a, a + c), (-a + c, -a, -a - c))  # relative angles, left / right
         self._ir_filters = [pymunk.ShapeFilter(group=i + 1, mask=SEEN_BY_IR) for i in range(len(bodies))]
 
+    def hold(self) -> None:
+        """Read every body's pose once; the readings use these until ``release``. The world holds
+        them around a sensing pass, during which no body moves (each pose read crosses into pymunk)."""
+        self._held = ([b.position for b in self.bodies], [b.angle for b in self.bodies])
+
+    def release(self) -> None:
+        """Back to reading each pose from pymunk."""
+        self._held = None
+
+    def _pos(self, i: int) -> pymunk.Vec2d:
+        held = self._held
+        return self.bodies[i].position if held is None else held[0][i]
+
+    def _angle(self, i: int) -> float:
+        held = self._held
+        return self.bodies[i].angle if held is None else held[1][i]
+
     def pose(self, i: int) -> tuple[float, float, float]:
         """Robot i's x, y and heading in [-pi, pi)."""
         b = self.bodies[i]
@@ -51,9 +70,8 @@ class ScalarSensors:
 
     def bearing(self, i: int, x: float, y: float) -> float:
         """Angle of point (x, y) seen from robot i, relative to its heading (+ = left)."""
-        b = self.bodies[i]
-        p = b.position  # read once: each access crosses into pymunk
-        return wrap(math.atan2(y - p.y, x - p.x) - b.angle)
+        p = self._pos(i)
+        return wrap(math.atan2(y - p.y, x - p.x) - self._angle(i))
 
     def ir_side(self, i: int, side: int, walls_only: bool = False) -> bool:
         """One IR sensor (0 = left, 1 = right): any of its three rays meets something nearer
@@ -62,10 +80,10 @@ class ScalarSensors:
         ``walls_only`` (``ir`` found no box and no other robot within reach): a ray whose
         trigger length lies inside the arena's walls cannot trigger, so it is not cast; the
         others are cast as always, so the decision is the same."""
-        cfg, b = self.cfg, self.bodies[i]
+        cfg = self.cfg
         thr = cfg.ir_threshold if self.ir_thr is None else float(self.ir_thr[i, side])
         reach = cfg.robot_radius + cfg.ir_range
-        pos, angle = b.position, b.angle  # read once: each access crosses into pymunk
+        pos, angle = self._pos(i), self._angle(i)  # read once: each access crosses into pymunk
         x, y = pos.x, pos.y
         if walls_only:
             near = cfg.robot_radius + thr + PAD  # a ray triggers on a hit nearer than this
@@ -97,28 +115,28 @@ class ScalarSensors:
         False without the layout (``boxes`` None: a world checkpointed before it existed)."""
         if self.boxes is None:
             return False
-        pos = self.bodies[i].position
+        pos = self._pos(i)
         x, y, lim = pos.x, pos.y, dist + PAD
         for bx, by, half in self.boxes:
             if abs(x - bx) - half <= lim and abs(y - by) - half <= lim:
                 return False
         near = lim + self.cfg.robot_radius
-        for j, b in enumerate(self.bodies):
+        for j in range(len(self.bodies)):
             if j != i:
-                p = b.position
+                p = self._pos(j)
                 if abs(p.x - x) <= near and abs(p.y - y) <= near:
                     return False
         return True
 
     def clear_line(self, i: int, j: int) -> bool:
         """Nothing but robots i and j lies on the segment between their centres."""
-        hits = self.space.segment_query(self.bodies[i].position, self.bodies[j].position, 0.0,
+        hits = self.space.segment_query(self._pos(i), self._pos(j), 0.0,
                                         pymunk.ShapeFilter(mask=SEEN_BY_IR))
         return all(h.shape is self.shapes[i] or h.shape is self.shapes[j] for h in hits)
 
     def dist(self, i: int, j: int) -> float:
         """Distance between the centres of robots i and j."""
-        return float((self.bodies[i].position - self.bodies[j].position).length)
+        return float((self._pos(i) - self._pos(j)).length)
 
     def beacon_cones(self, i: int, j: int) -> tuple[bool, bool]:
         """Robot j's beacon (if on and in range) in robot i's left / right cone; no line of sight."""
@@ -126,7 +144,7 @@ class ScalarSensors:
         if j == i or not self.commands[j].beacon or self.dist(i, j) > cfg.beacon_range:
             return False, False
         centre, half = math.radians(cfg.beacon_centre_deg), math.radians(cfg.beacon_half_deg)
-        pj = self.bodies[j].position
+        pj = self._pos(j)
         rel = self.bearing(i, pj.x, pj.y)
         return abs(rel - centre) <= half, abs(rel + centre) <= half
 
@@ -145,7 +163,7 @@ class ScalarSensors:
         if self.dist(i, j) >= cfg.link_range:
             return False
         facing = math.radians(cfg.link_facing_deg)
-        pi, pj = self.bodies[i].position, self.bodies[j].position
+        pi, pj = self._pos(i), self._pos(j)
         if abs(self.bearing(i, pj.x, pj.y)) > facing or abs(self.bearing(j, pi.x, pi.y)) > facing:
             return False
         return self.clear_line(i, j)

@@ -51,7 +51,10 @@ from .sensors_scalar import ScalarSensors
 from .sensors_vector import VectorSensors
 
 _TX, _ACTION, _IR_L, _IR_R = (attrgetter(f) for f in ("tx", "action", "ir_left", "ir_right"))
-_FORWARD = int(Action.FORWARD)  # (an enum member lookup costs more than the comparison)
+_FORWARD, _STOP = int(Action.FORWARD), int(Action.STOP)  # (an enum member lookup costs more than the comparison)
+# pymunk's own property setters, called without its Python __setattr__ hook (the same C call; the
+# scalar path sets velocities once per robot per substep)
+_SET_VELOCITY, _SET_OMEGA = pymunk.Body.velocity.fset, pymunk.Body.angular_velocity.fset
 SCALAR_MAX = 12  # up to this many live robots the scalar code is faster than numpy's fixed costs
 
 
@@ -265,12 +268,16 @@ class World:
         if len(ids) <= self.scalar_max:
             self._flush_ir()
             sc, out = self.scalar, {}
-            for i in ids:
-                ir_l, ir_r = sc.ir(i)
-                self._last_ir[i] = (ir_l, ir_r)
-                be_l, be_r = sc.beacons(i)
-                out[i] = Sense(self.tick, ir_l, ir_r, int(sc.light_quadrant(i)), sc.bumper(i),
-                               be_l, be_r, self.channel.take(i), self.channel.busy(i))
+            sc.hold()  # no body moves while the senses are read
+            try:
+                for i in ids:
+                    ir_l, ir_r = sc.ir(i)
+                    self._last_ir[i] = (ir_l, ir_r)
+                    be_l, be_r = sc.beacons(i)
+                    out[i] = Sense(self.tick, ir_l, ir_r, int(sc.light_quadrant(i)), sc.bumper(i),
+                                   be_l, be_r, self.channel.take(i), self.channel.busy(i))
+            finally:
+                sc.release()
             if u is not None and out:
                 self._ir_flips(out, u)
             return out
@@ -337,29 +344,39 @@ class World:
                 else:
                     self.channel.start(i, cmd.tx, self.tick + cfg.frame_ticks(len(cmd.tx)) - 1)
         dt = cfg.tick_s / cfg.substeps
-        actions = np.full(len(self.bodies), int(Action.STOP), dtype=np.int64)
-        if self.alive:
-            alive = list(self.alive)
-            actions[alive] = np.fromiter(map(_ACTION, map(own.__getitem__, alive)), dtype=np.int64, count=len(alive))
+        if len(self.bodies) <= noise.SMALL:  # a list first: numpy's fixed costs dominate here
+            acts = [_STOP] * len(self.bodies)
+            for i in self.alive:
+                acts[i] = int(own[i].action)
+            actions = np.array(acts, dtype=np.int64)
+        else:
+            actions = np.full(len(self.bodies), _STOP, dtype=np.int64)
+            if self.alive:
+                alive = list(self.alive)
+                actions[alive] = np.fromiter(map(_ACTION, map(own.__getitem__, alive)), dtype=np.int64,
+                                             count=len(alive))
         v, w = noise.motors(cfg, self.rng, actions)  # every robot's drive this loop (one draw)
         if len(self.alive) <= self.scalar_max:
             self.vector.forget_contacts()  # (the vectorised bumper trusts only its own steps)
             # velocities from the heading at the start of the loop, held for its substeps, as the
             # vectorised path does (a drifting FORWARD robot turns within the loop)
             drive = []
+            vl, wl, al = v.tolist(), w.tolist(), actions.tolist()  # Python floats and ints, as float(v[i])
             for i in sorted(self.alive):
                 body = self.bodies[i]
-                vi = float(v[i])
-                vel = (vi * math.cos(body.angle), vi * math.sin(body.angle)) if actions[i] == _FORWARD \
-                    else (0.0, 0.0)
-                drive.append((body, vel, float(w[i])))
+                if al[i] == _FORWARD:
+                    vi, angle = vl[i], body.angle  # (each read crosses into pymunk)
+                    vel = (vi * math.cos(angle), vi * math.sin(angle))
+                else:
+                    vel = (0.0, 0.0)
+                drive.append((body, vel, wl[i]))
             # The angular velocity is set once: with an infinite moment and no damping nothing in
             # a substep changes it. Contacts do change the velocity, so it is set every substep.
             for body, _, om in drive:
-                body.angular_velocity = om
+                _SET_OMEGA(body, om)
             for _ in range(cfg.substeps):
                 for body, vel, _ in drive:
-                    body.velocity = vel
+                    _SET_VELOCITY(body, vel)
                 self.space.step(dt)
             linked = {}
             for src in self.channel.active:
