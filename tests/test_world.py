@@ -574,3 +574,21 @@ def test_bad_config_is_rejected(kw):
         WorldConfig(**kw).validate()
     with pytest.raises(ValueError):
         World(WorldConfig(**kw), 1, np.random.default_rng(0))
+
+
+def test_poses_held_for_a_sensing_pass_are_let_go_when_it_ends():
+    """The scalar sensors read each pose once per sensing pass (ScalarSensors.hold); once the pass
+    is over they read pymunk again, so a robot moved since is seen where it now is."""
+    w = make_world(2)
+    place(w, 0, 1.0, 1.0, 0.0)
+    place(w, 1, 1.5, 1.0, math.pi)  # 0.5 m apart, facing each other: an IR link
+    w.senses()
+    assert w.scalar._held is None
+    assert w.linked(0, 1)
+    place(w, 1, 2.5, 2.5, math.pi)  # out of link range now: a stale pose would still link them
+    assert not w.linked(0, 1)
+    w.scalar.hold()
+    place(w, 1, 1.5, 1.0, math.pi)
+    assert not w.linked(0, 1)  # held: the pose read at hold()
+    w.scalar.release()
+    assert w.linked(0, 1)
