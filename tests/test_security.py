@@ -226,6 +226,14 @@ def test_each_user_receives_only_its_own_keys(tmp_path):
             prefix = f"probe to {user} ".encode()
             with client(col, user) as s:
                 box = Inbox().subscribe(s, *subscriptions)
+                # every allowed key delivered at least once first (each subscription reaches the router in
+                # its own time: one could still be on its way after the settle key's), every key put again
+                # each round, so a denied one has every chance to leak
+                deadline = time.monotonic() + 10
+                while not box.wait(lambda got: allowed <= {k for k, p in got if p.startswith(prefix)}, 0.05):
+                    assert time.monotonic() < deadline, (user, allowed - box.keys_of(prefix))
+                    for k in every_key():
+                        router.put(k, prefix + k.encode())
                 probe_received(router, s, every_key(), settle_key, settle_key, prefix)
                 assert box.keys_of(prefix) == allowed, user
 
