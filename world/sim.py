@@ -28,7 +28,6 @@ Assumption of both paths: bodies are only moved by the physics or, by hand, foll
 from __future__ import annotations
 
 import math
-import io
 import pickle
 from dataclasses import dataclass, replace
 from itertools import compress
@@ -45,7 +44,7 @@ from .faults import apply as apply_faults
 from .faults import faults_by_robot
 from .geometry import LAMP_CATEGORY, ROBOT, STATIC, WALL_R, wrap
 from .ir_link import Channel
-from . import noise
+from . import checkpoint_pickle, noise
 from .sense_table import colony_senses
 from .sensors_scalar import ScalarSensors
 from .sensors_vector import VectorSensors
@@ -56,32 +55,6 @@ _FORWARD, _STOP = int(Action.FORWARD), int(Action.STOP)  # (an enum member looku
 # scalar path sets velocities once per robot per substep)
 _SET_VELOCITY, _SET_OMEGA = pymunk.Body.velocity.fset, pymunk.Body.angular_velocity.fset
 SCALAR_MAX = 12  # up to this many live robots the scalar code is faster than numpy's fixed costs
-
-
-#: Globals a world pickle may name beyond its own classes (numpy's generator and arrays).
-_NUMPY_GLOBALS = frozenset({
-    ("numpy", "dtype"), ("numpy", "ndarray"), ("numpy._core.numeric", "_frombuffer"),
-    ("numpy._core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "scalar"),
-    ("numpy.random._pcg64", "PCG64"), ("numpy.random._pickle", "__bit_generator_ctor"),
-    ("numpy.random._pickle", "__generator_ctor"), ("numpy.random.bit_generator", "SeedSequence"),
-    ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence"), ("copyreg", "_reconstructor"),
-    ("collections", "deque"), ("builtins", "set"), ("builtins", "frozenset"), ("builtins", "object"),
-})
-
-
-class _WorldUnpickler(pickle.Unpickler):
-    """Resolves only what a world is made of: classes and functions defined in pega.world or in
-    the firmware's interface, pymunk's classes, and the numpy globals above."""
-
-    def find_class(self, module: str, name: str):
-        if (module, name) in _NUMPY_GLOBALS:
-            return super().find_class(module, name)
-        own = module.startswith("pega.world.") or module == "pega.core.interface"
-        if own or module.startswith("pymunk."):
-            obj = super().find_class(module, name)
-            if getattr(obj, "__module__", None) == module and (own or isinstance(obj, type)):
-                return obj
-        raise pickle.UnpicklingError(f"a world checkpoint may not name {module}.{name}")
 
 
 @dataclass(slots=True)
@@ -169,9 +142,9 @@ class World:
 
         The caller authenticates checkpoint files before this (services/keystore: an HMAC under
         the colony's key); as a second wall, the unpickler resolves only the classes a world is
-        made of (``_WorldUnpickler``), so a forged pickle cannot name ``os.system`` or the like."""
+        made of (``world.checkpoint_pickle``), so a forged pickle cannot name ``os.system`` or the like."""
         try:
-            world = _WorldUnpickler(io.BytesIO(data)).load()
+            world = checkpoint_pickle.load(data)
         except Exception as exc:
             raise ValueError(f"unreadable world checkpoint: {exc}") from None
         if not isinstance(world, World) or not isinstance(world.__dict__.get("vector"), VectorSensors):
