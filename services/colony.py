@@ -9,7 +9,6 @@ records on any of them.
 from __future__ import annotations
 
 import time
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from typing import Protocol
@@ -195,11 +194,7 @@ def run_colony(
         world.step(commands)
         if commands:
             phases = [c.phase for c in commands.values()]
-            if len(set(phases)) == 1:  # (the usual case: Counter's cost, per tick, for nothing)
-                major = phases[0]
-            else:
-                counts = Counter(phases)
-                major = max(counts, key=counts.__getitem__)
+            major = max(dict.fromkeys(phases), key=phases.count)  # the most frequent, ties to the first seen
             now = time.perf_counter()
             phase_wall[major] += now - t_tick
             phase_ticks[major] += 1

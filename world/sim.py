@@ -49,7 +49,7 @@ from .sense_table import colony_senses
 from .sensors_scalar import ScalarSensors
 from .sensors_vector import VectorSensors
 
-_TX, _ACTION, _IR_L, _IR_R = (attrgetter(f) for f in ("tx", "action", "ir_left", "ir_right"))
+_TX, _IR_L, _IR_R = (attrgetter(f) for f in ("tx", "ir_left", "ir_right"))
 _FORWARD, _STOP = int(Action.FORWARD), int(Action.STOP)  # (an enum member lookup costs more than the comparison)
 # pymunk's own property setters, called without its Python __setattr__ hook (the same C call; the
 # scalar path sets velocities once per robot per substep)
@@ -317,17 +317,10 @@ class World:
                 else:
                     self.channel.start(i, cmd.tx, self.tick + cfg.frame_ticks(len(cmd.tx)) - 1)
         dt = cfg.tick_s / cfg.substeps
-        if len(self.bodies) <= noise.SMALL:  # a list first: numpy's fixed costs dominate here
-            acts = [_STOP] * len(self.bodies)
-            for i in self.alive:
-                acts[i] = int(own[i].action)
-            actions = np.array(acts, dtype=np.int64)
-        else:
-            actions = np.full(len(self.bodies), _STOP, dtype=np.int64)
-            if self.alive:
-                alive = list(self.alive)
-                actions[alive] = np.fromiter(map(_ACTION, map(own.__getitem__, alive)), dtype=np.int64,
-                                             count=len(alive))
+        acts = [_STOP] * len(self.bodies)  # a list first (as fast as np.fromiter at 10,000 robots, 4x at 2)
+        for i in self.alive:
+            acts[i] = int(own[i].action)
+        actions = np.array(acts, dtype=np.int64)
         v, w = noise.motors(cfg, self.rng, actions)  # every robot's drive this loop (one draw)
         if len(self.alive) <= self.scalar_max:
             self.vector.forget_contacts()  # (the vectorised bumper trusts only its own steps)
