@@ -13,6 +13,7 @@ from pega.schemas.atomic import write_json_atomic, write_text_atomic
 from . import reeval
 from .report import summarise
 from .rundata import load_run
+from .stats import bold_p, significant
 from .tables import PAPER
 
 
@@ -100,7 +101,7 @@ def markdown(rows: list[dict]) -> str:
             entries = []
             for c in cells:
                 r = at.get((e, c))
-                entries.append("-" if r is None else f"{_bold_p(r['wilcoxon_p'])} / {_bold_p(r.get('reeval_p'))}")
+                entries.append("-" if r is None else f"{bold_p(r['wilcoxon_p'])} / {bold_p(r.get('reeval_p'))}")
             lines.append(f"| {e} | " + " | ".join(entries) + " |")
     lines += [""] + [f"![{e}](ablation-{e}.png)" for e in exps]
     return "\n".join(lines) + "\n"
@@ -111,10 +112,6 @@ def _short(cell: str) -> str:
     return "/".join(part.partition("=")[2] or part for part in cell.split("+"))
 
 
-def _bold_p(p) -> str:
-    return "-" if p is None else (f"**{p:.2g}**" if p < 0.05 else f"{p:.2g}")
-
-
 def scores(rows: list[dict]) -> list[dict]:
     """Per cell name (in table order), over its experiments: how many rise (current string,
     p < 0.05), how many beat random when re-evaluated (None until every one was), their sum and
@@ -122,9 +119,9 @@ def scores(rows: list[dict]) -> list[dict]:
     out = []
     for cell in dict.fromkeys(r["cell"] for r in rows):
         mine = [r for r in rows if r["cell"] == cell]
-        rises = sum(r["wilcoxon_p"] is not None and r["wilcoxon_p"] < 0.05 for r in mine)
+        rises = sum(significant(r["wilcoxon_p"]) for r in mine)
         done = all(r.get("reeval_p") is not None for r in mine)
-        beats = sum(r["reeval_p"] < 0.05 for r in mine) if done else None
+        beats = sum(significant(r["reeval_p"]) for r in mine) if done else None
         gaps = [r["reeval_gap"] for r in mine if r.get("reeval_gap") is not None]
         out.append({"cell": cell, "experiments": len(mine), "rises": rises, "beats_random": beats,
                     "score": None if beats is None else rises + beats,

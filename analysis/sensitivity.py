@@ -17,17 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-ALPHA = 0.05
-
-
-def significant(p) -> bool:
-    """p was measured and is below ALPHA."""
-    return p is not None and p < ALPHA
-
-
-def _p(p) -> str:
-    return "–" if p is None else (f"**{p:.2g}**" if p < ALPHA else f"{p:.2g}")
-
+from .stats import bold_p, significant
 
 def ablation_rows(path: Path) -> dict[str, dict[str, dict]]:
     """cell -> experiment -> {"p", "reeval_p"} of an ablation directory's ablation.json."""
@@ -76,7 +66,7 @@ def table(base: dict[str, dict], cells: dict[str, dict[str, dict]], base_label: 
         rises = sum(significant(row[e]["p"]) for e in ran)
         beats = sum(significant(row[e]["reeval_p"]) for e in ran)
         changed = "–" if row is base else str(len(changes(base, row)))
-        vals = [f"{_p(row[e]['p'])} / {_p(row[e]['reeval_p'])}" if e in row else "not run" for e in exps]
+        vals = [f"{bold_p(row[e]['p'])} / {bold_p(row[e]['reeval_p'])}" if e in row else "not run" for e in exps]
         lines.append(f"| {label} | " + " | ".join(vals) + f" | {rises} of {len(ran)} | {beats} of {len(ran)} | {changed} |")
     lines.append("")
     lines += [f"- {label}: {', '.join(changes(base, row)) or 'none'}" for label, row in cells.items()]

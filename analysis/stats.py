@@ -15,6 +15,20 @@ def effective_k(generations: int, k: int = K) -> int:
     return max(1, min(k, generations // 2 or 1))
 
 
+#: The level below which a p-value counts as a verdict (rises, beats random) in every table.
+ALPHA = 0.05
+
+
+def significant(p) -> bool:
+    """p was measured (not None) and is below ALPHA."""
+    return p is not None and p < ALPHA
+
+
+def bold_p(p) -> str:
+    """A p-value for a markdown table: two significant digits, bold below ALPHA, "-" if unmeasured."""
+    return "-" if p is None else (f"**{p:.2g}**" if p < ALPHA else f"{p:.2g}")
+
+
 def first_last(fitness: np.ndarray, k: int = K) -> tuple[np.ndarray, np.ndarray]:
     """Per run, the mean fitness of the first k and of the last k generations (k shrinks to
     half the generations for short runs)."""
