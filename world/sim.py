@@ -327,10 +327,10 @@ class World:
             # velocities from the heading at the start of the loop, held for its substeps, as the
             # vectorised path does (a drifting FORWARD robot turns within the loop)
             drive = []
-            vl, wl, al = v.tolist(), w.tolist(), actions.tolist()  # Python floats and ints, as float(v[i])
+            vl, wl = v.tolist(), w.tolist()  # Python floats, as float(v[i])
             for i in sorted(self.alive):
                 body = self.bodies[i]
-                if al[i] == _FORWARD:
+                if acts[i] == _FORWARD:
                     vi, angle = vl[i], body.angle  # (each read crosses into pymunk)
                     vel = (vi * math.cos(angle), vi * math.sin(angle))
                 else:
