@@ -93,6 +93,17 @@ def test_motor_noise_has_the_configured_mean_and_sd():
     assert (v >= 0).all() and (w[left] >= 0).all() and (w[right] <= 0).all()
 
 
+@pytest.mark.parametrize("n", [3, noise.SMALL + 5, 500])
+def test_motor_lists_give_the_doubles_of_the_array_path(n):
+    # World.step's scalar path drives from motor_lists at any colony size (dead robots count in n)
+    cfg = WorldConfig(speed_noise=0.1, turn_noise=0.2, heading_drift=0.3)
+    actions = np.random.default_rng(3).integers(0, 4, n)
+    v, w = noise.motors(cfg, np.random.default_rng(4), actions)
+    vl, wl = noise.motor_lists(cfg, np.random.default_rng(4), actions.tolist())
+    assert v.tolist() == vl and w.tolist() == wl
+    assert np.array_equal(np.signbit(v), np.signbit(np.array(vl)))
+
+
 def test_ir_noise_has_the_configured_jitter_and_rates():
     cfg = WorldConfig(ir_range_jitter=0.02, ir_miss_rate=0.1, ir_false_rate=0.05)
     n = 40000

@@ -51,20 +51,13 @@ def motors(cfg: WorldConfig, rng: np.random.Generator | None, actions: np.ndarra
     """Forward speed (m/s) and angular velocity (rad/s, + = left) of every robot this loop, from
     its action (an Action code by robot id); draws from ``rng`` only if motor noise is on.
 
-    The same float operations whatever n; small colonies do them on Python floats (numpy's fixed
-    cost per call is larger there than the work), which gives the same IEEE doubles."""
+    The same float operations whatever n; small colonies do them on Python floats
+    (``motor_lists``: numpy's fixed cost per call is larger there than the work), which gives the
+    same IEEE doubles."""
     n = len(actions)
     noisy = rng is not None and motor_noisy(cfg)
     if n <= SMALL:
-        z = rng.standard_normal((3, n)).tolist() if noisy else None
-        v, w = [0.0] * n, [0.0] * n
-        for i, a in enumerate(actions.tolist()):
-            vi = cfg.speed if a == _FWD else 0.0
-            wi = cfg.turn_rate if a == _LEFT else (-cfg.turn_rate if a == _RIGHT else 0.0)
-            if noisy:
-                vi = vi * max(0.0, 1.0 + cfg.speed_noise * z[0][i])
-                wi = wi * max(0.0, 1.0 + cfg.turn_noise * z[1][i]) + (cfg.heading_drift * z[2][i] if a == _FWD else 0.0)
-            v[i], w[i] = vi, wi
+        v, w = motor_lists(cfg, rng, actions.tolist())
         return np.array(v), np.array(w)
     fwd, left, right = actions == _FWD, actions == _LEFT, actions == _RIGHT
     v = np.where(fwd, cfg.speed, 0.0)
@@ -74,6 +67,23 @@ def motors(cfg: WorldConfig, rng: np.random.Generator | None, actions: np.ndarra
     z = rng.standard_normal((3, n))
     v = v * np.maximum(0.0, 1.0 + cfg.speed_noise * z[0])
     w = w * np.maximum(0.0, 1.0 + cfg.turn_noise * z[1]) + np.where(fwd, cfg.heading_drift * z[2], 0.0)
+    return v, w
+
+
+def motor_lists(cfg: WorldConfig, rng: np.random.Generator | None, actions: list[int]) -> tuple[list[float], list[float]]:
+    """``motors`` on Python floats and lists, for any n: the same draw (one (3, n) block) and
+    the same IEEE operations, element by element."""
+    n = len(actions)
+    noisy = rng is not None and motor_noisy(cfg)
+    z = rng.standard_normal((3, n)).tolist() if noisy else None
+    v, w = [0.0] * n, [0.0] * n
+    for i, a in enumerate(actions):
+        vi = cfg.speed if a == _FWD else 0.0
+        wi = cfg.turn_rate if a == _LEFT else (-cfg.turn_rate if a == _RIGHT else 0.0)
+        if noisy:
+            vi = vi * max(0.0, 1.0 + cfg.speed_noise * z[0][i])
+            wi = wi * max(0.0, 1.0 + cfg.turn_noise * z[1][i]) + (cfg.heading_drift * z[2][i] if a == _FWD else 0.0)
+        v[i], w[i] = vi, wi
     return v, w
 
 

@@ -73,29 +73,40 @@ class ScalarSensors:
         p = self._pos(i)
         return wrap(math.atan2(y - p.y, x - p.x) - self._angle(i))
 
-    def ir_side(self, i: int, side: int, walls_only: bool = False) -> bool:
+    def ir_side(self, i: int, side: int, near: list[tuple[float, float, float]] | None = None) -> bool:
         """One IR sensor (0 = left, 1 = right): any of its three rays meets something nearer
         than the threshold from the robot's surface (the lamp is not seen).
 
-        ``walls_only`` (``ir`` found no box and no other robot within reach): a ray whose
-        trigger length lies inside the arena's walls cannot trigger, so it is not cast; the
-        others are cast as always, so the decision is the same."""
+        ``near`` (from ``ir``: every box and other robot that could lie within the threshold, as
+        centre and half-extent): a ray triggers only on a hit within ``robot_radius + threshold``
+        of the centre, so a ray whose segment of that length lies inside the walls' inner
+        rectangle and meets none of ``near``'s bounding squares (+ geometry.PAD) cannot trigger
+        and is not cast; the others are cast as always, so the decision is the same. None: every
+        ray is cast."""
         cfg = self.cfg
         thr = cfg.ir_threshold if self.ir_thr is None else float(self.ir_thr[i, side])
         reach = cfg.robot_radius + cfg.ir_range
         pos, angle = self._pos(i), self._angle(i)  # read once: each access crosses into pymunk
         x, y = pos.x, pos.y
-        if walls_only:
-            near = cfg.robot_radius + thr + PAD  # a ray triggers on a hit nearer than this
+        if near is not None:
+            trig = cfg.robot_radius + thr + PAD  # a ray triggers on a hit nearer than this
             lo, hi_x, hi_y = WALL_R + PAD, cfg.arena_w - WALL_R - PAD, cfg.arena_h - WALL_R - PAD
-            walls_only = lo < x < hi_x and lo < y < hi_y  # the centre inside the walls' inner rectangle
+            if not (lo < x < hi_x and lo < y < hi_y):  # the centre outside the inner rectangle
+                near = None
         for rel in self.ir_rays[side]:
             a = angle + rel
             c, s = math.cos(a), math.sin(a)
-            if walls_only:  # and the ray's end at trigger length too: the segment lies inside it
-                ex, ey = x + near * c, y + near * s
+            if near is not None:  # the trigger segment inside the rectangle (convex) and clear of near
+                ex, ey = x + trig * c, y + trig * s
                 if lo < ex < hi_x and lo < ey < hi_y:
-                    continue
+                    x0, x1 = (x, ex) if x <= ex else (ex, x)
+                    y0, y1 = (y, ey) if y <= ey else (ey, y)
+                    x0, x1, y0, y1 = x0 - PAD, x1 + PAD, y0 - PAD, y1 + PAD
+                    for ox, oy, h in near:
+                        if ox + h >= x0 and ox - h <= x1 and oy + h >= y0 and oy - h <= y1:
+                            break  # its square meets the segment's: cast
+                    else:
+                        continue
             end = (x + reach * c, y + reach * s)
             hit = self.space.segment_query_first(pos, end, 0.0, self._ir_filters[i])
             if hit is not None and hit.alpha * reach - cfg.robot_radius < thr:
@@ -103,30 +114,31 @@ class ScalarSensors:
         return False
 
     def ir(self, i: int) -> tuple[bool, bool]:
-        """Robot i's left and right IR (``ir_side``, told when ``only_walls_near``)."""
+        """Robot i's left and right IR (``ir_side``, told what ``near`` finds)."""
         cfg = self.cfg
         thr = cfg.ir_threshold if self.ir_thr is None else max(float(self.ir_thr[i, 0]), float(self.ir_thr[i, 1]))
-        walls = self.only_walls_near(i, cfg.robot_radius + thr)
-        return self.ir_side(i, 0, walls), self.ir_side(i, 1, walls)
+        near = self.near(i, cfg.robot_radius + thr)
+        return self.ir_side(i, 0, near), self.ir_side(i, 1, near)
 
-    def only_walls_near(self, i: int, dist: float) -> bool:
-        """No box and no other robot lies within ``dist`` (+ geometry.PAD) of robot i's centre.
-        Conservative (the distances along each axis are lower bounds), so True only when certain;
-        False without the layout (``boxes`` None: a world checkpointed before it existed)."""
+    def near(self, i: int, dist: float) -> list[tuple[float, float, float]] | None:
+        """Every box and other robot (dead ones too) whose body may lie within ``dist``
+        (+ geometry.PAD) of robot i's centre, as (x, y, half-extent: a box's half side, a robot's
+        radius). Conservative (the distances along each axis are lower bounds): what is left out
+        lies further. None without the layout (``boxes`` None: a world checkpointed before it existed)."""
         if self.boxes is None:
-            return False
+            return None
         pos = self._pos(i)
         x, y, lim = pos.x, pos.y, dist + PAD
-        for bx, by, half in self.boxes:
-            if abs(x - bx) - half <= lim and abs(y - by) - half <= lim:
-                return False
-        near = lim + self.cfg.robot_radius
+        out = [(bx, by, half) for bx, by, half in self.boxes
+               if abs(x - bx) - half <= lim and abs(y - by) - half <= lim]
+        r = self.cfg.robot_radius
+        reach = lim + r
         for j in range(len(self.bodies)):
             if j != i:
                 p = self._pos(j)
-                if abs(p.x - x) <= near and abs(p.y - y) <= near:
-                    return False
-        return True
+                if abs(p.x - x) <= reach and abs(p.y - y) <= reach:
+                    out.append((p.x, p.y, r))
+        return out
 
     def clear_line(self, i: int, j: int) -> bool:
         """Nothing but robots i and j lies on the segment between their centres."""

@@ -320,14 +320,13 @@ class World:
         acts = [_STOP] * len(self.bodies)  # a list first (as fast as np.fromiter at 10,000 robots, 4x at 2)
         for i in self.alive:
             acts[i] = int(own[i].action)
-        actions = np.array(acts, dtype=np.int64)
-        v, w = noise.motors(cfg, self.rng, actions)  # every robot's drive this loop (one draw)
         if len(self.alive) <= self.scalar_max:
+            # every robot's drive this loop (one draw), as Python floats (noise.motors' small path)
+            vl, wl = noise.motor_lists(cfg, self.rng, acts)
             self.vector.forget_contacts()  # (the vectorised bumper trusts only its own steps)
             # velocities from the heading at the start of the loop, held for its substeps, as the
             # vectorised path does (a drifting FORWARD robot turns within the loop)
             drive = []
-            vl, wl = v.tolist(), w.tolist()  # Python floats, as float(v[i])
             for i in sorted(self.alive):
                 body = self.bodies[i]
                 if acts[i] == _FORWARD:
@@ -348,6 +347,8 @@ class World:
             for src in self.channel.active:
                 linked[src] = {j for j in self.alive if j != src and self.scalar.linked(src, j)}
         else:
+            actions = np.array(acts, dtype=np.int64)
+            v, w = noise.motors(cfg, self.rng, actions)  # every robot's drive this loop (one draw)
             P, A = self.vector.step(dt, cfg.substeps, (v, w), actions)
             linked = {}
             if self.channel.active:
