@@ -124,8 +124,11 @@ class ZenohColony:
         self.listeners: list[ColonyListener] = []
         if view is not None:
             n_bits = get_task(cfg.run.task).layout.n_bits
+            # not ordered: this session is the colony's router, whose network threads must not wait
+            # for this process's GIL; the progress view needs no order (the records come from the files)
             self.listeners = [ColonyListener(self.session, self.lane_name(lane), on_state=view.on_state,
-                                             on_status=view.on_record, n_bits=n_bits) for lane in range(lanes)]
+                                             on_status=view.on_record, n_bits=n_bits, ordered=False)
+                              for lane in range(lanes)]
         self.running: dict[int, tuple[subprocess.Popen, list[subprocess.Popen]]] = {}
         self._common: dict[int, list[str]] = {}
         self.procs: list[subprocess.Popen] = []

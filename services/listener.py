@@ -2,8 +2,10 @@
 program that watches a colony without taking part in it (the launcher's progress view, `pega
 monitor`, `pega view`). It only subscribes; it never publishes.
 
-The callbacks run on Zenoh's threads, concurrently with each other and with the owner's thread:
-what they touch needs a lock (or, like ``collections.deque.append``, must be thread-safe). A
+The callbacks run on Zenoh's network thread, in the order the samples arrive (so a listener that
+stops on world/end has had every record sent before it; ``ordered``), concurrently with the owner's
+thread: what they touch needs a lock (or, like ``collections.deque.append``, must be thread-safe),
+and they must be short (a callback holds up that session's further samples). A
 payload that does not decode is dropped and counted in ``dropped`` by its ``BadMessage`` kind.
 ``close()`` undeclares the subscribers; the session stays the caller's to close (Zenoh may hang
 at exit while a session with a Python callback subscriber is still open).
@@ -15,6 +17,8 @@ import collections
 import queue
 import threading
 from typing import Callable
+
+import zenoh
 
 from . import keys, wire
 
@@ -28,17 +32,24 @@ class ColonyListener:
 
     ``raw``: hand the callbacks the payload bytes undecoded, for a consumer that keeps only the
     newest and decodes it on its own thread (the arena view, with the same ``wire`` decoders).
+    ``ordered`` (default): Zenoh's network thread calls the callbacks, in the order the samples
+    arrive; False: zenoh-python's default, a Python thread per subscriber (no order between the
+    keys), for a session whose network threads must never wait for this process's GIL (a router
+    that carries a colony's traffic).
     """
 
     def __init__(self, session, colony: str, *, on_state: Callback | None = None,
                  on_status: Callback | None = None, on_end: Callback | None = None,
-                 n_bits: int | None = None, raw: bool = False):
+                 n_bits: int | None = None, raw: bool = False, ordered: bool = True):
         self.n_bits = n_bits
         self.dropped: collections.Counter = collections.Counter()
         self._lock = threading.Lock()
         wanted = ((keys.state(colony), "state", on_state), (keys.all_status(colony), "status", on_status),
                   (keys.end(colony), "end", on_end))
-        self._subs = [session.declare_subscriber(key, self._handler(kind, callback, raw))
+        # ordered: direct callbacks. With a Python thread per subscriber, world/end could overtake
+        # the last records, which arrive before it (tests/test_listener.py).
+        self._subs = [session.declare_subscriber(key, zenoh.handlers.Callback(self._handler(kind, callback, raw),
+                                                                               indirect=not ordered))
                       for key, kind, callback in wanted if callback is not None]
 
     def decode(self, kind: str, raw: bytes):

@@ -56,3 +56,30 @@ def test_raw_listener_hands_over_the_payload_bytes():
         with ColonyListener(client, "raw", on_state=got.put, raw=True):
             _publish_when_matched(router, [(keys.state("raw"), b"junk"), (keys.state("raw"), payload)])
             assert _drain(got, 2) == [b"junk", payload]
+
+
+def test_a_feed_that_stops_at_the_end_has_every_record_sent_before_it():
+    # zenoh-python's default callbacks run on a Python thread per subscriber: world/end then
+    # overtook records sent before it in about a third of these colonies (7 of 20 when measured)
+    from pega.services.listener import ColonyFeed
+
+    ep, n = bus.free_endpoint(), 20
+    with bus.open_router(ep) as router, bus.open_client(ep) as client:
+        for trial in range(10):
+            colony = f"order{trial}"
+            feed = ColonyFeed(client, colony, until_end=True)
+            records = [wire.encode_status(wire.decode_record_dict({**RECORD, "generation": g}, 4)) for g in range(n)]
+            _publish_when_matched(router, [*((keys.status(colony, 3), r) for r in records),
+                                           (keys.end(colony), wire.encode_end(0, "done"))])
+            got = list(feed)
+            feed.close()
+            assert [r["generation"] for r in got] == list(range(n)), f"colony {colony}"
+
+
+def test_a_listener_may_leave_the_order_to_zenoh_python_threads():
+    ep = bus.free_endpoint()
+    got: queue.Queue = queue.Queue()
+    with bus.open_router(ep) as router, bus.open_client(ep) as client:
+        with ColonyListener(client, "lu", n_bits=4, on_status=lambda r: got.put(r.generation), ordered=False):
+            _publish_when_matched(router, [(keys.status("lu", 3), wire.encode_status(wire.decode_record_dict(RECORD, 4)))])
+            assert got.get(timeout=20) == 2
