@@ -18,8 +18,6 @@ import queue
 import threading
 from typing import Callable
 
-import zenoh
-
 from . import keys, wire
 
 Callback = Callable[[object], None]
@@ -44,6 +42,8 @@ class ColonyListener:
         self.n_bits = n_bits
         self.dropped: collections.Counter = collections.Counter()
         self._lock = threading.Lock()
+        import zenoh  # here: importing this module (the launcher does) must not load Zenoh (tests/test_cells.py)
+
         wanted = ((keys.state(colony), "state", on_state), (keys.all_status(colony), "status", on_status),
                   (keys.end(colony), "end", on_end))
         # ordered: direct callbacks. With a Python thread per subscriber, world/end could overtake
