@@ -8,7 +8,8 @@ bench/sections_hook/ loaded into every process (PYTHONPATH). The process that ru
 loop (the world process over Zenoh, the launcher inproc) reports, for ``World.senses``,
 ``World.step``, the transport's ``exchange`` (over Zenoh also its ``_drain``: taking and checking
 the acts) and the whole ``run_colony``, the calls, the wall time and the loop thread's own CPU
-(``time.thread_time``). Per tick: µs of wall and of CPU; "loop, rest" is ``run_colony`` less
+(``time.thread_time``); over Zenoh also each robot process's CPU (all its threads, start-up
+included), per tick of the run. Per tick: µs of wall and of CPU; "loop, rest" is ``run_colony`` less
 the three. Over Zenoh, ``exchange``'s wall less its CPU is the time the world thread waits for
 the robots' acts. The probe's own cost (two clock reads per call) is in every figure.
 """
@@ -54,6 +55,7 @@ def measure(n: int, transport: str, generations: int) -> dict:
                     os.environ[k] = v
         files = sorted(Path(d).glob("sections-*.json"))
         sec = json.loads(files[0].read_text()) if files else {}
+        robots_cpu = [json.loads(f.read_text())["cpu_s"] for f in Path(d).glob("robot-*.json")]
     ticks = res.run.get("ticks", 0)
     out = {"robots": n, "transport": transport, "ticks": ticks, "ticks_per_s": res.run.get("ticks_per_s"),
            "error": res.error or (None if sec else "no process reported its loop"), "us_per_tick": {},
@@ -63,6 +65,9 @@ def measure(n: int, transport: str, generations: int) -> dict:
     per = out["us_per_tick"]
     for key, (_, wall, cpu) in sec.items():
         per[key] = [round(1e6 * wall / ticks, 1), round(1e6 * cpu / ticks, 1)]
+    if robots_cpu:
+        out["robot_processes"] = len(robots_cpu)
+        out["robot_cpu_us_per_tick"] = round(1e6 * sum(robots_cpu) / len(robots_cpu) / ticks, 1)
     loop = per.get("colony.run_colony", [0, 0])
     parts = [per.get(k, [0, 0]) for k in ("World.senses", "World.step", "ZenohTransport.exchange", "InprocTransport.exchange")]
     per["loop, rest"] = [round(loop[i] - sum(p[i] for p in parts), 1) for i in (0, 1)]
@@ -82,6 +87,9 @@ def render(console: Console, rows: list[dict]) -> None:
             cells.append(f"{v[0]:.0f} / {v[1]:.0f}" if v else "")
         if any(cells):
             t.add_row(label, *cells)
+    if any(r.get("robot_cpu_us_per_tick") for r in rows):
+        t.add_row("each robot process, CPU", *[f"{r['robot_cpu_us_per_tick']:.0f}" if r.get("robot_cpu_us_per_tick")
+                                                 else "" for r in rows])
     t.add_row("ticks/s", *[f"{r['ticks_per_s'] or 0:,.0f}" for r in rows])
     console.print(t)
     for r in rows:

@@ -6,8 +6,10 @@ PEGA_SECTIONS_DIR is set. Once pega's world and transports are imported it wraps
 ``exchange`` (and the Zenoh transport's ``_drain``, inside ``exchange``) with
 ``time.perf_counter`` and ``time.thread_time`` (the calling thread's CPU, kernel included).
 At exit (also ``os._exit``, which the Zenoh processes use) a process that ran the loop writes
-``<PEGA_SECTIONS_DIR>/sections-<pid>.json``: {section: [calls, wall s, CPU s]}. Nothing else
-changes: the wrapped methods are called with their arguments and return their results.
+``<PEGA_SECTIONS_DIR>/sections-<pid>.json``: {section: [calls, wall s, CPU s]}, and a robot
+process forked by services/robot_forks.py writes ``robot-<pid>.json``: {"cpu_s": its own CPU,
+all threads}. Nothing else changes: the wrapped methods are called with their arguments and
+return their results.
 """
 
 import atexit
@@ -24,6 +26,11 @@ _TARGETS = (("pega.services.colony", None, "run_colony"), ("pega.world.sim", "Wo
             ("pega.services.zenoh_transport", "ZenohTransport", "_drain"),
             ("pega.services.inproc", "InprocTransport", "exchange"))
 _done: set = set()
+_PID0 = os.getpid()  # a robot is a fork of the fork server that loaded this module
+try:
+    _ROBOT_FORKS = "pega.services.robot_forks" in open("/proc/self/cmdline").read()
+except OSError:
+    _ROBOT_FORKS = False
 
 
 def _wrapped(f, key: str):
@@ -55,6 +62,9 @@ def _patch() -> None:
 
 
 def _write() -> None:
+    if _ROBOT_FORKS and os.getpid() != _PID0:
+        with open(os.path.join(_DIR, f"robot-{os.getpid()}.json"), "w") as f:
+            json.dump({"cpu_s": round(time.process_time(), 6)}, f)
     if _acc.get("colony.run_colony", [0])[0]:
         with open(os.path.join(_DIR, f"sections-{os.getpid()}.json"), "w") as f:
             json.dump({k: [n, round(w, 6), round(c, 6)] for k, (n, w, c) in _acc.items()}, f)
