@@ -55,10 +55,10 @@ def motors(cfg: WorldConfig, rng: np.random.Generator | None, actions: np.ndarra
     (``motor_lists``: numpy's fixed cost per call is larger there than the work), which gives the
     same IEEE doubles."""
     n = len(actions)
-    noisy = rng is not None and motor_noisy(cfg)
     if n <= SMALL:
         v, w = motor_lists(cfg, rng, actions.tolist())
         return np.array(v), np.array(w)
+    noisy = rng is not None and motor_noisy(cfg)
     fwd, left, right = actions == _FWD, actions == _LEFT, actions == _RIGHT
     v = np.where(fwd, cfg.speed, 0.0)
     w = np.where(left, cfg.turn_rate, np.where(right, -cfg.turn_rate, 0.0))
