@@ -99,15 +99,17 @@ def _watch_memory(proc: subprocess.Popen, robots: int, res: CommandResult, stop:
                 res.forks_pss_mib = round(sum(memory_kib(pid).get("Pss", 0) for pid in servers) / 1024, 1) or None
 
 
-def pega_command(args: list, out: Path, robots: int = 0, timeout_s: float = 1800.0) -> CommandResult:
+def pega_command(args: list, out: Path, robots: int = 0, timeout_s: float = 1800.0,
+                 env: dict[str, str] | None = None) -> CommandResult:
     """Run ``pega ARGS`` (``out``: the directory it writes, for its summary.json); ``robots`` > 0:
-    sample that many robot processes' memory while it runs."""
+    sample that many robot processes' memory while it runs; ``env``: variables set for it on top
+    of this process's environment."""
     argv = [*pega_exe(), *map(str, args)]
     res = CommandResult(argv)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     busy0, t0 = machine_busy_s(), time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, env=None if env is None else {**os.environ, **env})
     stop = threading.Event()
     watcher = threading.Thread(target=_watch_memory, args=(proc, robots, res, stop), daemon=True)
     watcher.start()
@@ -160,11 +162,11 @@ def _stop_group(proc: subprocess.Popen) -> None:
 
 
 def pega_run(robots: int, transport: str, generations: int, *extra, task: str = "phototaxis",
-             seed: int = 1) -> CommandResult:
+             seed: int = 1, env: dict[str, str] | None = None) -> CommandResult:
     """``pega run --task TASK --robots N --generations G --seed S --transport T --quiet EXTRA``
-    into a temporary directory (removed after)."""
+    into a temporary directory (removed after); ``env`` as ``pega_command``'s."""
     with tempfile.TemporaryDirectory(prefix="pega-bench-run-") as d:
         out = Path(d) / "run"
         args = ["run", "--task", task, "--robots", robots, "--generations", generations, "--seed", seed,
                 "--transport", transport, "--out", out, "--quiet", *extra]
-        return pega_command(args, out, robots=robots if transport == "zenoh" else 0)
+        return pega_command(args, out, robots=robots if transport == "zenoh" else 0, env=env)

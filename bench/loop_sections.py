@@ -11,7 +11,9 @@ the acts) and the whole ``run_colony``, the calls, the wall time and the loop th
 (``time.thread_time``); over Zenoh also each robot process's CPU (all its threads, start-up
 included), per tick of the run. Per tick: µs of wall and of CPU; "loop, rest" is ``run_colony`` less
 the three. Over Zenoh, ``exchange``'s wall less its CPU is the time the world thread waits for
-the robots' acts. The probe's own cost (two clock reads per call) is in every figure.
+the robots' acts. The probe's own cost (two clock reads per call) is in every figure. Beside
+each Zenoh row, right after it, the bare bus of the same N: bench/lean_echo.py's lockstep echo
+(ticks/s and its round trip in µs), as bench/ticks.py measures it.
 """
 
 from __future__ import annotations
@@ -32,8 +34,10 @@ from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
 from bench.commands import pega_run  # noqa: E402
+from bench.lean_echo import lean_echo  # noqa: E402
 
 HOOK = ROOT / "bench" / "sections_hook"
+ECHO_S, ECHO_WARM_S = 3.0, 1.0  # the echo's timed and warm-up seconds (bench/ticks.py's full lengths)
 SECTIONS = (("World.senses", "world: senses"), ("World.step", "world: step"),
             ("ZenohTransport.exchange", "exchange (zenoh)"), ("ZenohTransport._drain", "  of which _drain"),
             ("InprocTransport.exchange", "exchange (inproc: brains)"))
@@ -43,16 +47,7 @@ def measure(n: int, transport: str, generations: int) -> dict:
     """One probed `pega run`: per-tick µs (wall, CPU) by section, ticks, ticks/s, error."""
     with tempfile.TemporaryDirectory(prefix="pega-bench-sections-") as d:
         env = {"PEGA_SECTIONS_DIR": d, "PYTHONPATH": os.pathsep.join(filter(None, [str(HOOK), os.environ.get("PYTHONPATH")]))}
-        saved = {k: os.environ.get(k) for k in env}
-        os.environ.update(env)
-        try:
-            res = pega_run(n, transport, generations)
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
+        res = pega_run(n, transport, generations, env=env)
         files = sorted(Path(d).glob("sections-*.json"))
         sec = json.loads(files[0].read_text()) if files else {}
         robots_cpu = [json.loads(f.read_text())["cpu_s"] for f in Path(d).glob("robot-*.json")]
@@ -60,6 +55,9 @@ def measure(n: int, transport: str, generations: int) -> dict:
     out = {"robots": n, "transport": transport, "ticks": ticks, "ticks_per_s": res.run.get("ticks_per_s"),
            "error": res.error or (None if sec else "no process reported its loop"), "us_per_tick": {},
            "calls": {k: v[0] for k, v in sec.items()}}
+    if transport == "zenoh":
+        echo = lean_echo(n, ECHO_S, ECHO_WARM_S)
+        out["echo_ticks_per_s"], out["echo_error"] = echo.ticks_per_s, echo.error
     if not ticks or not sec:
         return out
     per = out["us_per_tick"]
@@ -91,10 +89,15 @@ def render(console: Console, rows: list[dict]) -> None:
         t.add_row("each robot process, CPU", *[f"{r['robot_cpu_us_per_tick']:.0f}" if r.get("robot_cpu_us_per_tick")
                                                  else "" for r in rows])
     t.add_row("ticks/s", *[f"{r['ticks_per_s'] or 0:,.0f}" for r in rows])
+    if any(r.get("echo_ticks_per_s") for r in rows):
+        t.add_row("bare echo, same N: ticks/s (round trip µs)",
+                  *[f"{r['echo_ticks_per_s']:,.0f} ({1e6 / r['echo_ticks_per_s']:.0f})" if r.get("echo_ticks_per_s")
+                    else "" for r in rows])
     console.print(t)
     for r in rows:
-        if r["error"]:
-            console.print(f"N={r['robots']} {r['transport']}: {r['error']}")
+        for err in (r["error"], r.get("echo_error")):
+            if err:
+                console.print(f"N={r['robots']} {r['transport']}: {err}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                                                "loadavg_before": round(load, 2), "rows": rows}, indent=2) + "\n")
-    return 0 if not any(r["error"] for r in rows) else 1
+    return 0 if not any(r["error"] or r.get("echo_error") for r in rows) else 1
 
 
 if __name__ == "__main__":
