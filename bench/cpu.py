@@ -74,10 +74,34 @@ def memory_kib(pid: int) -> dict[str, int]:
     return out
 
 
+def cpu_model() -> str:
+    """The CPU's model name, family and model from /proc/cpuinfo (this VM's host changes between
+    sessions, and the name alone, "AMD EPYC", does not tell its generation)."""
+    facts: dict[str, str] = {}
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                k, _, v = line.partition(":")
+                if not k.strip():
+                    break  # the first processor's block is enough
+                facts.setdefault(k.strip(), v.strip())
+    except OSError:
+        pass
+    name = facts.get("model name") or platform.processor() or "?"
+    if "cpu family" in facts and "model" in facts:
+        name += f" (family {facts['cpu family']}, model {facts['model']})"
+    return name
+
+
+def machine_facts() -> dict:
+    """The machine a bench ran on: CPU model, cores, platform and Python."""
+    return {"cpu": cpu_model(), "cpus": os.cpu_count(), "platform": platform.platform(),
+            "python": platform.python_version()}
+
+
 def run_header(quick: bool, total_s: float, load: float) -> dict:
     """The machine and run facts every bench's --json output starts with."""
-    return {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
-                        "python": platform.python_version()},
+    return {"machine": machine_facts(),
             "quick": quick, "bench_wall_s": round(total_s, 1), "loadavg_before": round(load, 2)}
 
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import random
 import statistics
 import subprocess
@@ -43,7 +42,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from bench.cpu import machine_busy_s  # noqa: E402
+from bench.cpu import machine_busy_s, machine_facts  # noqa: E402
 from pega.deploy.view.geometry import ViewOptions  # noqa: E402
 from pega.deploy.view.model import ColonyStats, LiveModel  # noqa: E402
 from pega.deploy.view.render import render, render_live  # noqa: E402
@@ -281,8 +280,7 @@ def main() -> int:
     p.add_argument("--json", type=Path, help="also write the results here")
     args = p.parse_args()
     gens = {8: 16, 16: 8} if args.quick else {8: 60, 16: 30}
-    out: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                             "platform": platform.platform()}}
+    out: dict = {"machine": machine_facts()}
     out["render"] = r = bench_render(256, 1.5 if args.quick else 4.0)
     print(f"render N=256 {WINDOW[0]}x{WINDOW[1]}: {r['render_fps']} fps render only, "
           f"{r['live_frame_fps']} fps decode+render+flip (target >= {TARGET_FPS:g})", flush=True)
