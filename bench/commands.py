@@ -170,3 +170,10 @@ def pega_run(robots: int, transport: str, generations: int, *extra, task: str = 
         args = ["run", "--task", task, "--robots", robots, "--generations", generations, "--seed", seed,
                 "--transport", transport, "--out", out, "--quiet", *extra]
         return pega_command(args, out, robots=robots if transport == "zenoh" else 0, env=env)
+
+
+def warm_kernels() -> CommandResult:
+    """Run one short vectorised colony (``pega run --robots 16 --generations 1``, inproc) so that
+    the world's compiled kernels are in their cache (world/__pycache__) before anything is timed:
+    in a fresh checkout the first vectorised run compiles them (~8 s), inside its colony loop."""
+    return pega_run(16, "inproc", 1)

@@ -28,7 +28,7 @@ if str(ROOT) not in sys.path:  # run as a script: make the bench package importa
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from bench.commands import pega_command  # noqa: E402
+from bench.commands import pega_command, warm_kernels  # noqa: E402
 from bench.cpu import run_header  # noqa: E402
 from bench.ticks import _commit  # noqa: E402
 
@@ -68,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error("--sizes takes positive colony sizes and --generations a positive count")
     console = Console(width=None if sys.stdout.isatty() else 130)
     load, t0, rows = os.getloadavg()[0], time.perf_counter(), []
+    with console.status("compiled kernels: one short vectorised run, so none is compiled while timed ..."):
+        warm_kernels()
     for n in sizes:
         with console.status(f"pega sweep --sizes {n} --generations {args.generations} ..."):
             rows.append(sweep_speed(n, args.generations))

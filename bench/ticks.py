@@ -41,7 +41,8 @@ if str(ROOT) not in sys.path:  # run as a script: make the bench package importa
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from bench.commands import pega_run  # noqa: E402
+from bench.commands import pega_run, warm_kernels  # noqa: E402
+from pega.world.sim import SCALAR_MAX  # noqa: E402
 from bench.cpu import run_header  # noqa: E402
 from bench.lean_echo import ACT_BYTES, SENSE_BYTES, lean_echo  # noqa: E402
 
@@ -206,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     t0 = time.perf_counter()
     try:
+        if any(n > SCALAR_MAX for n in sizes):
+            with console.status("compiled kernels: one short vectorised run, so none is compiled while timed ..."):
+                warm_kernels()
         for n in sizes:
             g = gens.get(n, 1)
             with console.status(f"N={n}: echo, echo express, pega run (zenoh, --express, inproc), {g} generations ..."):
