@@ -13,11 +13,14 @@ import numpy as np
 from . import memory, protocol
 from .config import BrainConfig
 from .genome import bits_to_str, str_to_bits
-from .interface import Action, Command, GenerationRecord, Phase, Sense
+from .interface import Action, Command, GenerationRecord, Phase, Sense, plain_command
 from .leave import Exit
 from .methods import make_method
 from .operator import base_for, kept_fitness
 from .tasks import Context, Meter, get_task
+
+
+_DONE = Command(Action.STOP, phase=Phase.DONE)  # what a robot that is done sends every loop (frozen: shared)
 
 
 @dataclass(slots=True)
@@ -115,7 +118,7 @@ class Brain:
     def step(self, sense: Sense) -> tuple[Command, GenerationRecord | None]:
         """Advance one control loop: the command for this loop and, at a generation end, its record."""
         if self.phase == Phase.DONE:
-            return Command(Action.STOP, phase=Phase.DONE), None
+            return _DONE, None
         frames = []
         for raw in sense.rx:
             frame = protocol.parse(raw)
@@ -140,6 +143,8 @@ class Brain:
         shown = Phase.SEEK if self.phase == Phase.EVALUATE and self._seeking_in_eval else self.phase
         if leaving:  # [interpretation] leaving is shown as the end of the exchange (no new phase code)
             shown = Phase.EXCHANGE
+        if tx is None and type(seeking) is bool:
+            return plain_command(int(action), seeking, int(shown)), record
         return Command(int(action), seeking, tx, int(shown)), record
 
     def _leave(self, sense: Sense) -> Action:

@@ -71,6 +71,20 @@ class Command:
     phase: int = Phase.EVALUATE
 
 
+_PLAIN: dict[tuple[int, bool, int], Command] = {}
+
+
+def plain_command(action: int, beacon: bool, phase: int) -> Command:
+    """``Command(action, beacon, None, phase)``, shared: a brain's loops return one of a few dozen
+    such commands, so each is built once per process (a Command is frozen). ``action`` and
+    ``phase`` must be ints and ``beacon`` a bool (True == 1 would share a key)."""
+    key = (action, beacon, phase)
+    cmd = _PLAIN.get(key)
+    if cmd is None:
+        cmd = _PLAIN[key] = Command(action, beacon, None, phase)
+    return cmd
+
+
 @dataclass(frozen=True, slots=True)
 class GenerationRecord:
     """What a robot reports at the end of each generation (one line of generations.jsonl)."""

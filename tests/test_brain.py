@@ -87,3 +87,12 @@ def test_same_seed_same_commands():
         return out
     assert trace(3) == trace(3)
     assert trace(3) != trace(4)
+
+
+def test_plain_commands_are_shared_and_equal_to_built_ones():
+    from pega.core.interface import Command, plain_command
+
+    a = plain_command(2, True, 1)
+    assert a is plain_command(2, True, 1)  # built once per process
+    assert a == Command(2, True, None, 1) and type(a.beacon) is bool and a.tx is None
+    assert plain_command(2, False, 1) != a and plain_command(2, True, 2) != a
