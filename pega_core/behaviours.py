@@ -10,6 +10,8 @@ import numpy as np
 from .interface import Action, Sense
 
 IR_STATES = ("both", "left", "right", "none")
+# Enum members bound once (an Enum class attribute costs ~100 ns on Python 3.11: pega_core.brain)
+_FORWARD, _LEFT, _RIGHT, _STOP = Action.FORWARD, Action.LEFT, Action.RIGHT, Action.STOP
 
 
 def ir_state(left: bool, right: bool) -> str:
@@ -41,12 +43,12 @@ class Avoider:
         """The avoiding turn while anything is triggered, then ``escape`` loops forward; else None."""
         if sense.ir_left or sense.ir_right:
             if self.turn is None:
-                self.turn = Action.LEFT if sense.ir_right and not sense.ir_left else Action.RIGHT
+                self.turn = _LEFT if sense.ir_right and not sense.ir_left else _RIGHT
             self.hold = self.escape
             return self.turn
         if self.turn is not None and self.hold > 0:
             self.hold -= 1
-            return Action.FORWARD
+            return _FORWARD
         self.turn = None
         return None
 
@@ -70,9 +72,9 @@ class Wander:
         if self.ticks_left <= 0:
             self.spinning = not self.spinning
             self.ticks_left = int(rng.integers(15, 45)) if self.spinning else int(rng.integers(20, 60))
-            self.turn = Action.LEFT if rng.random() < 0.5 else Action.RIGHT
+            self.turn = _LEFT if rng.random() < 0.5 else _RIGHT
         self.ticks_left -= 1
-        return self.turn if self.spinning else Action.FORWARD
+        return self.turn if self.spinning else _FORWARD
 
 
 def avoid_or(avoider: Avoider, sense: Sense, otherwise: Callable[[], Action]) -> Action:
@@ -85,9 +87,9 @@ def beacon_seek(sense: Sense, avoider: Avoider, wander: Wander, rng: np.random.G
     """Hand-coded seeking: turn towards a seen beacon and wait facing it (a beacon is only seen
     within link range, so the other robot just has to face back); else avoid obstacles and wander."""
     if sense.beacon_left and sense.beacon_right:
-        return Action.STOP
+        return _STOP
     if sense.beacon_left:
-        return Action.LEFT
+        return _LEFT
     if sense.beacon_right:
-        return Action.RIGHT
+        return _RIGHT
     return avoid_or(avoider, sense, lambda: wander.action(rng))

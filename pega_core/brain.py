@@ -20,7 +20,11 @@ from .operator import base_for, kept_fitness
 from .tasks import Context, Meter, get_task
 
 
-_DONE = Command(Action.STOP, phase=Phase.DONE)  # what a robot that is done sends every loop (frozen: shared)
+# Enum members bound once: on Python 3.11 each attribute read of an Enum class goes through
+# EnumType.__getattr__'s Python hook (~100 ns), and a loop of a brain read several.
+_EVALUATE, _SEEK, _EXCHANGE, _DONE = Phase.EVALUATE, Phase.SEEK, Phase.EXCHANGE, Phase.DONE
+_STOP = Action.STOP
+_DONE_CMD = Command(_STOP, phase=_DONE)  # what a robot that is done sends every loop (frozen: shared)
 
 
 @dataclass(slots=True)
@@ -52,7 +56,7 @@ class Brain:
         self.best_evals = 0  # evaluations behind best_fitness (cfg.best_kept)
         self.generation = 0
         self.last_record: GenerationRecord | None = None  # the newest record, kept in every snapshot
-        self.phase = Phase.EVALUATE
+        self.phase = _EVALUATE
         self.meter = Meter()
         self.ctx = Context(rng)
         self.stats = BrainStats()
@@ -66,7 +70,7 @@ class Brain:
         self._seek_start: int | None = None
         self._next_hello = 0
         self._seeking_in_eval = False
-        self._resume = Phase.SEEK
+        self._resume = _SEEK
         self._last_fitness = 0.0
         self._reset_exchange()
         self.fitness: float | None = None
@@ -117,8 +121,8 @@ class Brain:
     # -- the cycle ---------------------------------------------------------------------------
     def step(self, sense: Sense) -> tuple[Command, GenerationRecord | None]:
         """Advance one control loop: the command for this loop and, at a generation end, its record."""
-        if self.phase == Phase.DONE:
-            return _DONE, None
+        if self.phase == _DONE:
+            return _DONE_CMD, None
         frames = []
         for raw in sense.rx:
             frame = protocol.parse(raw)
@@ -130,19 +134,19 @@ class Brain:
         leaving = self.exit.active
         if leaving:  # not seeking: frames are ignored, as by any robot that is not seeking
             action = self._leave(sense)
-        elif self.phase == Phase.EVALUATE:
+        elif self.phase == _EVALUATE:
             action, record = self._evaluate(sense, frames)
-        elif self.phase == Phase.SEEK:
+        elif self.phase == _SEEK:
             action, record = self._seek(sense, frames)
         else:
             action, record = self._exchange(sense, frames)
         tx = None
         if self._pending is not None and not sense.tx_busy:
             tx, self._pending = self._pending, None
-        seeking = self.phase in (Phase.SEEK, Phase.EXCHANGE) or self._seeking_in_eval
-        shown = Phase.SEEK if self.phase == Phase.EVALUATE and self._seeking_in_eval else self.phase
+        seeking = self.phase in (_SEEK, _EXCHANGE) or self._seeking_in_eval
+        shown = _SEEK if self.phase == _EVALUATE and self._seeking_in_eval else self.phase
         if leaving:  # [interpretation] leaving is shown as the end of the exchange (no new phase code)
-            shown = Phase.EXCHANGE
+            shown = _EXCHANGE
         if tx is None and type(seeking) is bool:
             return plain_command(int(action), seeking, int(shown)), record
         return Command(int(action), seeking, tx, int(shown)), record
@@ -174,7 +178,7 @@ class Brain:
         if self.method.active:
             action, seeking = self.task.eval_step(sense, self.choices, self.ctx, t_s)
         else:  # an inactive robot (medea) does not run its string: it stands still and listens
-            action, seeking = Action.STOP, False
+            action, seeking = _STOP, False
         if seeking:
             if not self._seeking_in_eval:
                 self._next_hello = self._phase_tick + int(self.rng.integers(0, self._hello_ticks + 1))
@@ -198,7 +202,7 @@ class Brain:
             self._seeking_in_eval = False
             if not self.method.seeks:  # a generation is this evaluation
                 return action, self._finish(sense.tick)
-            self.phase, self._phase_tick = Phase.SEEK, 0
+            self.phase, self._phase_tick = _SEEK, 0
             self._next_hello = int(self.rng.integers(0, self._hello_ticks + 1))
             self.ctx.cycle = 0
         return action, None
@@ -220,7 +224,7 @@ class Brain:
         self._phase_tick += 1
         if self._phase_tick >= self._seek_ticks and self._seek_limited():
             self.stats.seek_timeouts += 1
-            return Action.STOP, self._finish(sense.tick)
+            return _STOP, self._finish(sense.tick)
         if self._phase_tick >= self._next_hello and self._pending is None:
             self._send(protocol.hello(self.id))
             self._next_hello = self._phase_tick + self._jitter(self._hello_ticks)
@@ -231,7 +235,7 @@ class Brain:
         if self.meter.seek_s is None:
             self.meter.seek_s = round((tick - self._seek_start) * self.cfg.tick_s, 9)
         self._resume = self.phase
-        self.phase = Phase.EXCHANGE
+        self.phase = _EXCHANGE
         self.partner = frame.src
         self._exchange_start = self._phase_tick
         self._pending = None
@@ -262,7 +266,7 @@ class Brain:
                     self._closing = True
         if self._closing and self._pending is None and not sense.tx_busy:
             self.stats.exchanges_ok += 1
-            return Action.STOP, self._finish(sense.tick)
+            return _STOP, self._finish(sense.tick)
         timed_out = self._phase_tick - self._exchange_start >= self._exchange_ticks
         if self._quiet >= self._retry_ticks and not timed_out and not self._closing:
             if self._retries < self.cfg.max_retries and self._last_frame is not None:
@@ -274,23 +278,23 @@ class Brain:
                 timed_out = True
         if timed_out:
             return self._give_up(sense)
-        return Action.STOP, None
+        return _STOP, None
 
     def _give_up(self, sense: Sense) -> tuple[Action, GenerationRecord | None]:
         """The partner went silent: keep what arrived, else seek again while seek time remains."""
         if self.remote is not None:
             self.stats.exchanges_ok += 1
-            return Action.STOP, self._finish(sense.tick)
+            return _STOP, self._finish(sense.tick)
         self.stats.exchanges_failed += 1
         self._reset_exchange()
-        if self._resume == Phase.EVALUATE:  # back to the evaluation the link interrupted
-            self.phase = Phase.EVALUATE
-            return Action.STOP, None
+        if self._resume == _EVALUATE:  # back to the evaluation the link interrupted
+            self.phase = _EVALUATE
+            return _STOP, None
         if self._phase_tick >= self._seek_ticks and self._seek_limited():
-            return Action.STOP, self._finish(sense.tick)
-        self.phase = Phase.SEEK
+            return _STOP, self._finish(sense.tick)
+        self.phase = _SEEK
         self._next_hello = self._phase_tick + self._jitter(self._hello_ticks)
-        return Action.STOP, None
+        return _STOP, None
 
     def _fitness_now(self) -> float:
         """Fitness of the current string, fixed when its evaluation (and seek) ends; the method
@@ -342,8 +346,8 @@ class Brain:
         self._reset_exchange()
         self._pending = None
         self._phase_tick = 0
-        self.phase = Phase.DONE if self.generation >= self.cfg.generations else Phase.EVALUATE
-        if linked and self.phase != Phase.DONE:
+        self.phase = _DONE if self.generation >= self.cfg.generations else _EVALUATE
+        if linked and self.phase != _DONE:
             self.exit.start(self.cfg)  # robots that linked stand facing each other
             if self.exit.active:
                 self.ctx.avoider.reset()

@@ -19,6 +19,7 @@ from .interface import Action, Sense
 #: [interpretation] the turn is always to the left: two robots facing each other that both turn
 #: left end up facing apart, and a fixed direction needs no random draw.
 EXIT_TURN = Action.LEFT
+_FORWARD = Action.FORWARD  # bound once (Enum class attributes are slow: pega_core.brain)
 
 
 @dataclass(slots=True)
@@ -43,4 +44,4 @@ class Exit:
             self.turn_left -= 1
             return EXIT_TURN
         self.drive_left -= 1
-        return avoid_or(avoider, sense, lambda: Action.FORWARD)
+        return avoid_or(avoider, sense, lambda: _FORWARD)

@@ -16,6 +16,7 @@ from .interface import Action, Quadrant, Sense
 MOTOR = ("forward", "left", "right")
 #: Action by code: the same members as Action(code), without the enum call (a hot path at 10k robots).
 _ACTION = {int(a): a for a in Action}
+_FORWARD, _FRONT = Action.FORWARD, Quadrant.FRONT  # bound once (Enum class attributes are slow: pega_core.brain)
 
 
 @dataclass(slots=True)
@@ -29,7 +30,7 @@ class Meter:
 
     def count(self, sense: Sense) -> None:
         self.loops += 1
-        self.light_front += sense.light == Quadrant.FRONT
+        self.light_front += sense.light == _FRONT
         self.ir_clear += not (sense.ir_left or sense.ir_right)
 
     @property
@@ -167,7 +168,7 @@ class Selection(Task):
         chosen = choices[SELECT_ORDER.index(state)]
         ctx.select(chosen)
         if BEHAVIOURS[chosen] == "avoidance":
-            return avoid_or(ctx.avoider, sense, lambda: Action.FORWARD)
+            return avoid_or(ctx.avoider, sense, lambda: _FORWARD)
         return GOOD_PHOTOTAXIS[sense.light]
 
     def fitness(self, meter):
@@ -225,7 +226,7 @@ class Managed(Task):
         if behaviour == "avoidance":
             if self.learn_competences:
                 return _ACTION[comp[4:8][AVOID_ORDER.index(state)]], False
-            return avoid_or(ctx.avoider, sense, lambda: Action.FORWARD), False
+            return avoid_or(ctx.avoider, sense, lambda: _FORWARD), False
         if self.learn_competences:
             return Seeking._learned_seek(sense, comp[8:15], ctx), True
         return beacon_seek(sense, ctx.avoider, ctx.wander, ctx.rng), True

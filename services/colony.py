@@ -25,6 +25,8 @@ from pega.schemas.config import ColonyConfig
 
 from .gc_tuning import long_lived, refreeze
 
+_DONE = Phase.DONE  # bound once: an Enum class attribute costs ~100 ns on Python 3.11, read per robot per tick
+
 
 class Transport(Protocol):
     """Moves senses to brains and commands back, for one tick."""
@@ -189,7 +191,7 @@ def run_colony(
                 write(rec)
                 fitness.setdefault(rid, []).append(rec.fitness)
                 best[rid] = rec.best_fitness
-            if cmd.phase == Phase.DONE:
+            if cmd.phase == _DONE:
                 finished.add(rid)
         world.step(commands)
         if commands:

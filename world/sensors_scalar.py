@@ -22,6 +22,9 @@ from pega.core.interface import Command, Quadrant
 from .config import WorldConfig
 from .geometry import PAD, SEEN_BY_IR, WALL_R, wrap
 
+# bound once: an Enum class attribute costs ~100 ns on Python 3.11 (EnumType.__getattr__'s hook)
+_FRONT, _LEFT, _RIGHT, _BACK = Quadrant.FRONT, Quadrant.LEFT, Quadrant.RIGHT, Quadrant.BACK
+
 
 class ScalarSensors:
     """Exact, per-robot sensor readings of one world."""
@@ -185,12 +188,12 @@ class ScalarSensors:
         rel = self.bearing(i, *self.light)
         q = math.pi / 4
         if -q <= rel < q:
-            return Quadrant.FRONT
+            return _FRONT
         if q <= rel < 3 * q:
-            return Quadrant.LEFT
+            return _LEFT
         if -3 * q <= rel < -q:
-            return Quadrant.RIGHT
-        return Quadrant.BACK
+            return _RIGHT
+        return _BACK
 
     def bumper(self, i: int) -> bool:
         """Robot i touches something: it has an arbiter (a contact of the last physics substep)."""
