@@ -171,7 +171,9 @@ def run_colony(
                        "fitness": {k: list(v) for k, v in fitness.items()}, "best": dict(best),
                        "records": sum(map(len, fitness.values())),
                        **(checkpoints.mark() if checkpoints is not None else {})}
-        senses = {i: s for i, s in world.senses().items() if i in active}
+        senses = world.senses()  # every live robot; robots already done are left out below (if any)
+        if len(senses) != len(active):
+            senses = {i: s for i, s in senses.items() if i in active}
         if record_every and world.tick % record_every == 0:
             record_state(_state(world, run, t0, finished, transport))
         replies = transport.exchange(world.tick, senses, checkpoint=pending is not None)
