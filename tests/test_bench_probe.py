@@ -30,3 +30,19 @@ def test_loop_sections_refuses_an_unknown_transport():
     proc = subprocess.run([sys.executable, str(ROOT / "bench" / "loop_sections.py"), "--transports", "udp"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "--transports" in proc.stderr
+
+
+def test_brain_step_bench_times_the_firmware_loop(tmp_path):
+    out = tmp_path / "brain.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "brain_step.py"), "--brains", "20", "--loops", "50",
+                           "--rounds", "1", "--json", str(out)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    doc = json.loads(out.read_text())
+    assert doc["us_per_step"] > 0 and doc["brains"] == 20 and "cpu" in doc["machine"]
+    assert "Brain.step:" in proc.stdout
+
+
+def test_brain_step_bench_refuses_a_zero_count():
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "brain_step.py"), "--loops", "0"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "--loops" in proc.stderr
