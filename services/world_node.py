@@ -25,6 +25,8 @@ from pathlib import Path
 import zenoh
 
 from pega.core.tasks import get_task
+from pega.world.sim import SCALAR_MAX
+from pega.world.warm import warm_kernels
 
 from . import bus, keys, wire
 from .colony import run_into
@@ -95,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
         token = session.liveliness().declare_token(keys.world_alive(colony))
         watch = watch_launcher(session, colony, stop) if args.listen else None
         wanted = transport.expected if resume is None else set(resume["active"])
+        if cfg.run.robots > SCALAR_MAX:  # while the robots start: the vectorised loops' kernels
+            warm_kernels(cfg.world)
         joined = transport.wait_joined(cfg.run.join_timeout_s, wanted)
         if not wanted <= joined:
             log.warning("robots %s never joined; running without them", sorted(wanted - joined))

@@ -18,6 +18,12 @@ from pega.core.tasks import get_task
 from pega.services import keys, wire
 from pega.schemas.config import ColonyConfig, from_dict, to_toml
 
+# A suite started in the background of a non-interactive shell (`make test &`) inherits SIGINT
+# ignored, and so would every process it starts: Python turns SIGINT into KeyboardInterrupt only
+# where the parent left it at its default. The Ctrl-C tests need what a terminal gives.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 FAST = {"brain": {"eval_s": 8.0, "seek_s": 20.0}}
 
 

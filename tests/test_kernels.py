@@ -68,6 +68,31 @@ def test_a_vectorised_world_runs_the_compiled_loops():
         assert kernel.signatures, f"{kernel.__name__} never ran compiled"
 
 
+def test_warm_kernels_loads_every_kernel_a_colony_calls_before_its_first_loop():
+    """In a fresh process (no kernel loaded yet): after warm_kernels, every compiled loop of
+    world/kernels.py has a compiled signature, whatever the colony's arena; robots too big for
+its world load nothing."""
+    import subprocess
+    import sys
+
+    code = (
+        "from numba.core.registry import CPUDispatcher\n"
+        "from pega.world import WorldConfig, kernels\n"
+        "from pega.world.arena import config_for_density\n"
+        "from pega.world.warm import warm_kernels\n"
+        "jits = {k: v for k, v in vars(kernels).items() if isinstance(v, CPUDispatcher)}\n"
+        "assert not warm_kernels(WorldConfig(robot_radius=1.0))\n"
+        "assert not any(v.signatures for v in jits.values())\n"
+        "assert warm_kernels(config_for_density(WorldConfig(), 64, 2 / 9))\n"
+        "cold = sorted(k for k, v in jits.items() if not v.signatures and not k.startswith('_'))\n"
+        "print(len(jits), cold)\n"
+    )
+    got = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert got.returncode == 0, got.stderr
+    count, cold = got.stdout.split(maxsplit=1)
+    assert int(count) >= 7 and cold.strip() == "[]", got.stdout
+
+
 def test_cos_sin_are_the_bits_of_pythons_math():
     """The motors' headings: the compiled cos and sin must be the C library's, as math's, bit for
     bit (the scalar path drives with math.cos / math.sin), also far from [-pi, pi)."""
