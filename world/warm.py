@@ -12,11 +12,11 @@ loop runs too. Nothing of any other world depends on it.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from pega.core.interface import Action, Command
-
-from dataclasses import replace
 
 from .config import WorldConfig
 from .sim import SCALAR_MAX, World
