@@ -1,9 +1,9 @@
 """The leanest Zenoh lockstep echo one can write: the bus alone, as a colony's tick would use it.
 
 A world loop in this process, on the router session itself (the colony's world process hosts its
-robots' router), puts one 100 B sense on each robot's key, then takes N replies from
-a ``queue.SimpleQueue`` that the act subscriber's callback fills (``SimpleQueue.put`` is the whole
-callback: no key parsing, no lock but the queue's). Each of the N robots is a client process
+robots' router), puts one 100 B sense on each robot's key, then takes N replies from the act
+subscriber's own channel, as the colony's world does (services/act_inbox.py: Zenoh's FIFO
+channel, no Python callback, no key parsing). Each of the N robots is a client process
 (bench/echo_robot.py) whose subscriber callback re-publishes a 50 B act (the colony's messages
 are smaller: a sense batch entry ~34 B, an act ~24 B; issue 20 defines the echo so). Congestion
 control BLOCK on every publisher, as in the colony; ``express`` sets Zenoh's express option on
@@ -16,7 +16,6 @@ its physics there (``bench/ticks.py --echo-work``).
 from __future__ import annotations
 
 import os
-import queue
 import tempfile
 import threading
 import time
@@ -27,6 +26,7 @@ import zenoh
 
 from pega.deploy.processes import spawn, stop_all
 from pega.services import bus, keys
+from pega.services.act_inbox import ActInbox
 
 
 #: The echo's message sizes (bytes), as issue 20 defines the minimal echo.
@@ -80,12 +80,11 @@ def lean_echo(n: int, seconds: float, warmup_s: float, express: bool = False, wo
     res = EchoResult(n, express, work_us=work_us)
     colony = f"bench-{os.getpid()}-lean-{n}"
     endpoint = bus.free_endpoint()
-    replies: queue.SimpleQueue = queue.SimpleQueue()
     procs = []
     with tempfile.TemporaryDirectory(prefix="pega-bench-echo-") as d, bus.open_router(endpoint) as session:
         pubs = [session.declare_publisher(keys.sense(colony, i), congestion_control=bus.BLOCK, express=express)
                 for i in range(n)]
-        sub = session.declare_subscriber(keys.all_acts(colony), replies.put)
+        replies = ActInbox(session, keys.all_acts(colony), keys.wake(colony), capacity=2 * n + 16)
         sense = bytes(SENSE_BYTES)
         try:
             procs = [spawn("bench.echo_robot", ["--connect", endpoint, "--colony", colony, "--id", str(i),
@@ -102,7 +101,8 @@ def lean_echo(n: int, seconds: float, warmup_s: float, express: bool = False, wo
                 for p in pubs:
                     p.put(sense)
                 for _ in range(n):
-                    replies.get(timeout=5.0)
+                    if replies.get(5.0) is None:  # nothing else wakes it
+                        raise TimeoutError
 
             t_end = time.perf_counter() + warmup_s
             while time.perf_counter() < t_end:
@@ -115,7 +115,7 @@ def lean_echo(n: int, seconds: float, warmup_s: float, express: bool = False, wo
             wall = time.perf_counter() - t0
             res.ticks, res.wall_s, res.ticks_per_s = count, round(wall, 3), round(count / wall, 1)
             res.load = round(os.getloadavg()[0], 2)
-        except queue.Empty:
+        except TimeoutError:
             res.error = "an echo robot did not answer in 5 s"
         except (KeyboardInterrupt, SystemExit):
             raise
@@ -123,7 +123,7 @@ def lean_echo(n: int, seconds: float, warmup_s: float, express: bool = False, wo
             res.error = f"{type(exc).__name__}: {exc}"
         finally:
             stop_all(procs, grace_s=3.0)
-            sub.undeclare()
+            replies.close()
             for p in pubs:
                 p.undeclare()
     return res

@@ -79,6 +79,12 @@ def all_acts(colony: str) -> str:
     return f"{_base(colony)}/robot/*/act"
 
 
+def wake(colony: str) -> str:
+    """The world's wake-up of its own act inbox (services/act_inbox.py): it matches ``all_acts``,
+    names no robot, and is put within the world's session only, never on the network."""
+    return f"{_base(colony)}/robot/wake/act"
+
+
 def all_status(colony: str) -> str:
     return f"{_base(colony)}/robot/*/status"
 

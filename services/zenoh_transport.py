@@ -11,18 +11,17 @@ tick it missed arriving after all (a record inside that act is handed on with th
 replies, so none is lost). Every act that fails to decode or validate, names an unknown robot, or
 answers another tick is dropped and counted by kind (logged once per kind).
 
-Acts are not handled on Zenoh's threads: the act subscriber's callback is ``SimpleQueue.put``
-itself (C code, no Python frame, no lock), and the world's own thread drains that inbox while
-it waits for a tick's acts, decoding and checking each act there. A tick then costs one wake-up
-of the world thread per burst of acts instead of a Python callback, a lock and a condition
-notify per act (docs/scaling.md: measured before and after). Liveliness changes still arrive
-by callback (they are rare) and drop a wake-up marker into the same inbox.
+Acts are not handled on Zenoh's threads: they wait in the act subscriber's own channel
+(services/act_inbox.py: Zenoh's FIFO channel, no Python callback) and the world's thread takes
+them itself while it waits for a tick's acts, decoding and checking each act there. A tick then
+costs one wake-up of the world thread per burst of acts and no Python on Zenoh's side
+(docs/scaling.md: measured before and after). Liveliness changes still arrive by callback (they
+are rare) and wake the world thread through the inbox.
 """
 
 from __future__ import annotations
 
 import logging
-import queue
 import threading
 import time
 from collections import Counter, deque
@@ -32,9 +31,14 @@ import zenoh
 from pega.core.interface import Command, GenerationRecord, Sense
 
 from . import keys, wire
+from .act_inbox import ActInbox
 from .bus import BLOCK
 
 log = logging.getLogger("pega.world")
+
+
+#: Room in the act inbox beyond two acts per robot (wake-ups, late acts).
+ACT_SLACK = 256
 
 
 class DropCounter:
@@ -83,11 +87,11 @@ class ZenohTransport:
         self.pubs = {g: session.declare_publisher(keys.senses(colony, g), congestion_control=BLOCK,
                                                express=express)
                      for g in keys.sense_groups(robots)}
-        self._inbox: queue.SimpleQueue = queue.SimpleQueue()  # act samples; None: membership changed
-        self._subs = [
-            session.declare_subscriber(keys.all_acts(colony), self._inbox.put),
-            session.liveliness().declare_subscriber(keys.all_alive(colony), self._on_alive, history=True),
-        ]
+        # before the liveliness subscriber, whose callback wakes it (history: at once)
+        self._inbox = ActInbox(session, keys.all_acts(colony), keys.wake(colony),
+                               capacity=2 * robots + ACT_SLACK)
+        self._alive_sub = session.liveliness().declare_subscriber(keys.all_alive(colony), self._on_alive,
+                                                                  history=True)
 
     # -- callbacks (Zenoh threads) --------------------------------------------------------------
     def _on_alive(self, sample: zenoh.Sample) -> None:
@@ -107,7 +111,7 @@ class ZenohTransport:
                 if rid in self.alive:
                     self._die(rid, "liveliness token gone")
             self.cond.notify_all()
-        self._inbox.put(None)  # wakes the world thread if it waits for acts
+        self._inbox.wake()  # the world thread, if it waits for acts
 
     def _die(self, rid: int, why: str) -> None:
         """Robot ``rid`` is dead from now on (``self.cond`` held). A rejoin not yet taken is void:
@@ -131,14 +135,10 @@ class ZenohTransport:
         """Handle every act in the inbox; with ``timeout_s``, first wait up to that long for one
         (or for a membership change). World thread only."""
         get = self._inbox.get_nowait
-        try:
-            item = self._inbox.get(timeout=timeout_s) if timeout_s is not None else get()
-            while True:
-                if item is not None:
-                    self._on_act(item)
-                item = get()
-        except queue.Empty:
-            pass
+        if timeout_s is not None and (sample := self._inbox.get(timeout_s)) is not None:
+            self._on_act(sample)
+        while (sample := get()) is not None:
+            self._on_act(sample)
 
     def _on_act(self, sample: zenoh.Sample) -> None:
         """Decode, check and file one act sample (on the world thread, from ``_drain``)."""
@@ -272,7 +272,7 @@ class ZenohTransport:
                 "deaths": self.deaths, "rejoins": self.rejoins, "act_timeouts": self.act_timeouts}
 
     def close(self) -> None:
-        for sub in self._subs:
-            sub.undeclare()
+        self._alive_sub.undeclare()
+        self._inbox.close()
         for pub in self.pubs.values():
             pub.undeclare()

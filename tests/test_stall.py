@@ -9,6 +9,7 @@ The colony tests run robot 2 as tests/stall_robot.py (a RobotNode whose act publ
 from __future__ import annotations
 
 import json
+import queue
 import re
 import subprocess
 
@@ -42,21 +43,35 @@ class _Sample:
 
 class _Session:
     """Just enough of a zenoh.Session for a ZenohTransport: a sense batch put for robots K... calls
-    ``answer(K, tick)``, which may answer at once through the transport's act callback."""
+    ``answer(K, tick)``, which may answer at once through the transport's act handler; the act
+    subscriber's channel holds only the transport's own wake-ups."""
 
     def __init__(self):
         self.answer = lambda rid, tick: None
+        self.channel: queue.SimpleQueue = queue.SimpleQueue()
 
     def declare_publisher(self, key, **_):
         def put(_self, raw):
+            if key == keys.wake("c"):
+                self.channel.put(_Sample(key))
+                return
             batch = msgspec.msgpack.decode(raw)
             for rid in batch["s"]:
                 self.answer(rid, wire.decode_senses_for(raw, rid)[1][0].tick)
 
         return type("Pub", (), {"put": put, "undeclare": lambda _self: None})()
 
-    def declare_subscriber(self, key, callback, **_):
-        return type("Sub", (), {"undeclare": lambda _self: None})()
+    def declare_subscriber(self, key, handler, **_):
+        channel = self.channel
+
+        def try_recv(_self):
+            try:
+                return channel.get_nowait()
+            except queue.Empty:
+                return None
+
+        return type("Sub", (), {"undeclare": lambda _self: None, "recv": lambda _self: channel.get(),
+                                "try_recv": try_recv})()
 
     def liveliness(self):
         return self
