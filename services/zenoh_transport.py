@@ -25,16 +25,18 @@ import logging
 import threading
 import time
 from collections import Counter, deque
+from dataclasses import replace
 
 import zenoh
 
-from pega.core.interface import Command, GenerationRecord, Sense
+from pega.core.interface import Command, GenerationRecord, Phase, Sense
 
 from . import keys, wire
 from .act_inbox import ActInbox
 from .bus import BLOCK
 
 log = logging.getLogger("pega.world")
+_DONE, _EXCHANGE = Phase.DONE, Phase.EXCHANGE  # bound once (an Enum class attribute costs ~100 ns)
 
 
 #: Room in the act inbox beyond two acts per robot (wake-ups, late acts).
@@ -227,9 +229,13 @@ class ZenohTransport:
                 cmd, rec = replies[rid]
                 if rec is not None:
                     pending.append(rec)
-                replies[rid] = (cmd, pending.popleft())
-                if not pending:
+                if len(pending) == 1:  # this reply hands on the last one
                     del self._late[rid]
+                elif cmd.phase == _DONE:
+                    # done, its last record behind a late one: the colony loop would never ask it
+                    # again, so it answers in the exchange phase until every record is handed on
+                    cmd = replace(cmd, phase=_EXCHANGE)
+                replies[rid] = (cmd, pending.popleft())
             return replies
 
     def give_up_on(self, robots: set[int]) -> None:

@@ -18,7 +18,7 @@ import pytest
 import zenoh
 
 from pega.deploy.processes import spawn
-from pega.core.interface import Command, GenerationRecord, Sense
+from pega.core.interface import Command, GenerationRecord, Phase, Sense
 from pega.core.tasks import get_task
 from pega.services import keys, wire
 from pega.schemas.config import ConfigError
@@ -81,8 +81,8 @@ def _record(rid: int, generation: int) -> GenerationRecord:
     return GenerationRecord(rid, generation, 10.0, 50.0, 50.0, "0" * N_BITS, "0" * N_BITS, None, "none")
 
 
-def _act(rid: int, tick: int, rec: GenerationRecord | None = None) -> _Sample:
-    return _Sample(keys.act("c", rid), wire.encode_act(rid, tick, Command(0), rec))
+def _act(rid: int, tick: int, rec: GenerationRecord | None = None, cmd: Command = Command(0)) -> _Sample:
+    return _Sample(keys.act("c", rid), wire.encode_act(rid, tick, cmd, rec))
 
 
 def _sense(tick: int) -> Sense:
@@ -91,10 +91,11 @@ def _sense(tick: int) -> Sense:
 
 class _Robots:
     """Every robot joined a ZenohTransport on a stand-in session; each answers its sense at once
-    (with ``records[(robot, tick)]``, if any) unless it is in ``silent``."""
+    (with ``records[(robot, tick)]`` and ``commands[(robot, tick)]``, if any) unless it is in
+    ``silent``."""
 
     def __init__(self, robots: int = 3):
-        self.silent, self.records = {STUCK}, {}
+        self.silent, self.records, self.commands = {STUCK}, {}, {}
         session = _Session()
         self.t = ZenohTransport(session, "c", robots, N_BITS, act_timeout_s=0.2)
         session.answer = self.answer
@@ -103,7 +104,7 @@ class _Robots:
 
     def answer(self, rid: int, tick: int) -> None:
         if rid not in self.silent:
-            self.t._on_act(_act(rid, tick, self.records.get((rid, tick))))
+            self.t._on_act(_act(rid, tick, self.records.get((rid, tick)), self.commands.get((rid, tick), Command(0))))
 
     def tick(self, tick: int, robots=range(3)) -> dict:
         return self.t.exchange(tick, {rid: _sense(tick) for rid in robots})
@@ -126,6 +127,23 @@ def test_a_silent_robot_times_out_and_its_late_act_brings_it_back_with_its_recor
     got = [bots.tick(tick)[STUCK][1] for tick in (2, 3, 4)]
     assert [r and r.generation for r in got] == [0, 1, None], "a record was lost, doubled or reordered"
     assert t.counters()["act_timeouts"] == 1
+
+
+def test_a_robot_done_behind_a_late_record_answers_until_both_records_are_handed_on():
+    """The colony loop never asks a robot whose command says done again: a record still held back
+    behind a late one must not be left in the transport."""
+    bots = _Robots()
+    t = bots.t
+    bots.tick(0)  # the silent robot times out ...
+    t._on_act(_act(STUCK, 0, _record(STUCK, 0)))  # ... and its late act brings a record
+    assert t.take_dead() == [STUCK] and t.take_rejoined() == [STUCK]
+    bots.silent.clear()
+    bots.records[(STUCK, 1)] = _record(STUCK, 1)  # its last generation ends at tick 1
+    bots.commands[(STUCK, 1)] = bots.commands[(STUCK, 2)] = Command(0, phase=Phase.DONE)
+    (cmd1, rec1), (cmd2, rec2) = (bots.tick(tick)[STUCK] for tick in (1, 2))
+    assert rec1.generation == 0 and cmd1.phase != Phase.DONE, "done with a record still held back"
+    assert rec2.generation == 1 and cmd2.phase == Phase.DONE
+    assert t.counters()["dropped"] == {}
 
 
 def test_the_last_membership_event_wins_whatever_the_colony_loop_has_taken():
