@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import threading
 import time
+import weakref
 
 import zenoh
 
@@ -36,7 +37,8 @@ class ActInbox:
         self._sub = session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(capacity))
         self._deadline: float | None = None
         self._closing = threading.Event()
-        self._watch = threading.Thread(target=self._watch_deadline, args=(poll_s,),
+        # the thread holds the inbox weakly: an inbox dropped without close() ends it too
+        self._watch = threading.Thread(target=_watch_deadline, args=(weakref.ref(self), self._closing, poll_s),
                                        name="pega-inbox-deadline", daemon=True)
         self._watch.start()
 
@@ -62,19 +64,25 @@ class ActInbox:
         ends at once: its caller checks again what it waits for)."""
         self._waker.put(b"")
 
-    def _watch_deadline(self, poll_s: float) -> None:
-        while not self._closing.wait(poll_s):
-            deadline = self._deadline
-            if deadline is not None and time.monotonic() >= deadline:
-                self._deadline = None
-                try:
-                    self.wake()
-                except Exception:  # the session is closing: nobody waits any more
-                    return
-
     def close(self) -> None:
         """Stop the deadline thread and undeclare (the session stays open)."""
         self._closing.set()
         self._watch.join()
         self._sub.undeclare()
         self._waker.undeclare()
+
+
+def _watch_deadline(ref: weakref.ref, closing: threading.Event, poll_s: float) -> None:
+    """Wake the inbox's reader once its deadline has passed; ends when the inbox is closed or gone."""
+    while not closing.wait(poll_s):
+        inbox = ref()
+        if inbox is None:
+            return
+        deadline = inbox._deadline
+        if deadline is not None and time.monotonic() >= deadline:
+            inbox._deadline = None
+            try:
+                inbox.wake()
+            except Exception:  # the session is closing: nobody waits any more
+                return
+        del inbox

@@ -76,3 +76,17 @@ def test_a_wake_up_never_leaves_its_session(router_and_client):
     finally:
         inbox.close()
         sub.undeclare()
+
+
+@pytest.mark.timeout(60)
+def test_an_inbox_dropped_without_close_ends_its_deadline_thread(router_and_client):
+    import gc
+
+    router, _ = router_and_client
+    inbox = ActInbox(router, keys.all_acts(C), keys.wake(C), capacity=8)
+    watch = inbox._watch
+    assert watch.is_alive()
+    del inbox
+    gc.collect()
+    watch.join(30)
+    assert not watch.is_alive(), "a dropped inbox left its thread running"
