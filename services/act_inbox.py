@@ -61,8 +61,11 @@ class ActInbox:
 
     def wake(self) -> None:
         """End the current ``get`` now, from any thread (with nobody waiting, the next ``get``
-        ends at once: its caller checks again what it waits for)."""
-        self._waker.put(b"")
+        ends at once: its caller checks again what it waits for). After ``close``, nothing."""
+        try:
+            self._waker.put(b"")
+        except zenoh.ZError:  # closed (a liveliness callback may still be on its way)
+            pass
 
     def close(self) -> None:
         """Stop the deadline thread and undeclare (the session stays open)."""
@@ -81,8 +84,5 @@ def _watch_deadline(ref: weakref.ref, closing: threading.Event, poll_s: float) -
         deadline = inbox._deadline
         if deadline is not None and time.monotonic() >= deadline:
             inbox._deadline = None
-            try:
-                inbox.wake()
-            except Exception:  # the session is closing: nobody waits any more
-                return
+            inbox.wake()
         del inbox

@@ -52,6 +52,7 @@ def test_acts_arrive_in_order_and_a_wake_up_ends_a_wait_without_being_an_act(rou
         assert inbox.get(0.05) is None, "the deadline must end a wait with nothing in"
     finally:
         inbox.close()
+    inbox.wake()  # after close (a membership callback still on its way): nothing, no error
 
 
 @pytest.mark.timeout(60)
