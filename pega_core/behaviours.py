@@ -7,11 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .interface import A_FORWARD as _FORWARD, A_LEFT as _LEFT, A_RIGHT as _RIGHT, A_STOP as _STOP
 from .interface import Action, Sense
 
 IR_STATES = ("both", "left", "right", "none")
-# Enum members bound once (an Enum class attribute costs ~100 ns on Python 3.11: pega_core.brain)
-_FORWARD, _LEFT, _RIGHT, _STOP = Action.FORWARD, Action.LEFT, Action.RIGHT, Action.STOP
 
 
 def ir_state(left: bool, right: bool) -> str:

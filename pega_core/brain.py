@@ -13,17 +13,14 @@ import numpy as np
 from . import memory, protocol
 from .config import BrainConfig
 from .genome import bits_to_str, str_to_bits
-from .interface import Action, Command, GenerationRecord, Phase, Sense, plain_command
+from .interface import A_STOP as _STOP, Action, Command, GenerationRecord, Sense, plain_command
+from .interface import P_DONE as _DONE, P_EVALUATE as _EVALUATE, P_EXCHANGE as _EXCHANGE, P_SEEK as _SEEK
 from .leave import Exit
 from .methods import make_method
 from .operator import base_for, kept_fitness
 from .tasks import Context, Meter, get_task
 
 
-# Enum members bound once: on Python 3.11 each attribute read of an Enum class goes through
-# EnumType.__getattr__'s Python hook (~100 ns), and a loop of a brain read several.
-_EVALUATE, _SEEK, _EXCHANGE, _DONE = Phase.EVALUATE, Phase.SEEK, Phase.EXCHANGE, Phase.DONE
-_STOP = Action.STOP
 _DONE_CMD = Command(_STOP, phase=_DONE)  # what a robot that is done sends every loop (frozen: shared)
 
 

@@ -38,6 +38,13 @@ class Phase(IntEnum):
 
 PHASE_NAMES = {p.value: p.name.lower() for p in Phase}
 
+# The members as module constants, for the loops that run per robot per tick: on Python 3.11 every
+# attribute read of an Enum class goes through EnumType.__getattr__'s Python hook (~100 ns, against
+# ~4 ns for a module global). Import these instead of reading ``Phase.DONE`` there.
+A_FORWARD, A_LEFT, A_RIGHT, A_STOP = Action.FORWARD, Action.LEFT, Action.RIGHT, Action.STOP
+Q_FRONT, Q_RIGHT, Q_BACK, Q_LEFT = Quadrant.FRONT, Quadrant.RIGHT, Quadrant.BACK, Quadrant.LEFT
+P_EVALUATE, P_SEEK, P_EXCHANGE, P_DONE = Phase.EVALUATE, Phase.SEEK, Phase.EXCHANGE, Phase.DONE
+
 
 @dataclass(frozen=True, slots=True)
 class Sense:

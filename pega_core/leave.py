@@ -14,12 +14,11 @@ from dataclasses import dataclass
 
 from .behaviours import Avoider, avoid_or
 from .config import BrainConfig
-from .interface import Action, Sense
+from .interface import A_FORWARD as _FORWARD, Action, Sense
 
 #: [interpretation] the turn is always to the left: two robots facing each other that both turn
 #: left end up facing apart, and a fixed direction needs no random draw.
 EXIT_TURN = Action.LEFT
-_FORWARD = Action.FORWARD  # bound once (Enum class attributes are slow: pega_core.brain)
 
 
 @dataclass(slots=True)

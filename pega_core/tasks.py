@@ -11,12 +11,11 @@ import numpy as np
 
 from .behaviours import Avoider, Wander, avoid_or, beacon_seek, ir_state
 from .genome import Field, Layout
-from .interface import Action, Quadrant, Sense
+from .interface import A_FORWARD as _FORWARD, Q_FRONT as _FRONT, Action, Sense
 
 MOTOR = ("forward", "left", "right")
 #: Action by code: the same members as Action(code), without the enum call (a hot path at 10k robots).
 _ACTION = {int(a): a for a in Action}
-_FORWARD, _FRONT = Action.FORWARD, Quadrant.FRONT  # bound once (Enum class attributes are slow: pega_core.brain)
 
 
 @dataclass(slots=True)

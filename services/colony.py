@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from pega.core.interface import PHASE_NAMES, Command, GenerationRecord, Phase, Sense
+from pega.core.interface import P_DONE as _DONE, PHASE_NAMES, Command, GenerationRecord, Sense
 from pega.core.seeds import world_rng
 from pega.world import World
 from pega.schemas.messages import RobotRow
@@ -24,8 +24,6 @@ from pega.world.faults import faults_by_robot
 from pega.schemas.config import ColonyConfig
 
 from .gc_tuning import long_lived, refreeze
-
-_DONE = Phase.DONE  # bound once: an Enum class attribute costs ~100 ns on Python 3.11, read per robot per tick
 
 
 class Transport(Protocol):

@@ -29,14 +29,13 @@ from dataclasses import replace
 
 import zenoh
 
-from pega.core.interface import Command, GenerationRecord, Phase, Sense
+from pega.core.interface import P_DONE as _DONE, P_EXCHANGE as _EXCHANGE, Command, GenerationRecord, Sense
 
 from . import keys, wire
 from .act_inbox import ActInbox
 from .bus import BLOCK
 
 log = logging.getLogger("pega.world")
-_DONE, _EXCHANGE = Phase.DONE, Phase.EXCHANGE  # bound once (an Enum class attribute costs ~100 ns)
 
 
 #: Room in the act inbox beyond two acts per robot (wake-ups, late acts).

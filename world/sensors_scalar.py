@@ -17,13 +17,10 @@ import math
 
 import pymunk
 
-from pega.core.interface import Command, Quadrant
+from pega.core.interface import Q_BACK as _BACK, Q_FRONT as _FRONT, Q_LEFT as _LEFT, Q_RIGHT as _RIGHT, Command
 
 from .config import WorldConfig
 from .geometry import PAD, SEEN_BY_IR, WALL_R, wrap
-
-# bound once: an Enum class attribute costs ~100 ns on Python 3.11 (EnumType.__getattr__'s hook)
-_FRONT, _LEFT, _RIGHT, _BACK = Quadrant.FRONT, Quadrant.LEFT, Quadrant.RIGHT, Quadrant.BACK
 
 
 class ScalarSensors:
