@@ -32,7 +32,7 @@ from dataclasses import replace
 from multiprocessing import current_process, get_context
 
 from pega.core.brain import Brain
-from pega.core.interface import Command, GenerationRecord, Sense
+from pega.core.interface import Command, GenerationRecord, Sense, plain_command
 from pega.core.seeds import robot_rng
 
 from pega.schemas.config import ColonyConfig
@@ -74,8 +74,8 @@ def _code(cmd: Command) -> int:
 
 
 def _command(code: int) -> Command:
-    """The plain command a byte stands for (the inverse of ``_code``)."""
-    return Command(code & 7, bool(code & 8), None, code >> 4)
+    """The plain command a byte stands for (the inverse of ``_code``), shared as the brains share them."""
+    return plain_command(code & 7, bool(code & 8), code >> 4)
 
 
 def _worker(conn, cfg: ColonyConfig, run: int, ids: list[int], snaps: dict[int, bytes] | None) -> None:
