@@ -42,21 +42,22 @@ class ActInbox:
                                        name="pega-inbox-deadline", daemon=True)
         self._watch.start()
 
-    def get(self, timeout_s: float) -> zenoh.Sample | None:
-        """The next sample, waiting at most ``timeout_s`` (plus up to ``poll_s``); None if woken
-        first, by ``wake`` or by the deadline."""
+    def get(self, timeout_s: float) -> tuple[str, zenoh.Sample] | None:
+        """The next sample with its key (read once here, so the caller need not again), waiting at
+        most ``timeout_s`` (plus up to ``poll_s``); None if woken first, by ``wake`` or the deadline."""
         self._deadline = time.monotonic() + timeout_s
         try:
             sample = self._sub.recv()
         finally:
             self._deadline = None
-        return None if str(sample.key_expr) == self.wake_key else sample
+        key = str(sample.key_expr)
+        return None if key == self.wake_key else (key, sample)
 
-    def get_nowait(self) -> zenoh.Sample | None:
-        """The next sample already in (wake-ups skipped), or None."""
+    def get_nowait(self) -> tuple[str, zenoh.Sample] | None:
+        """The next sample already in, with its key (wake-ups skipped), or None."""
         while (sample := self._sub.try_recv()) is not None:
-            if str(sample.key_expr) != self.wake_key:
-                return sample
+            if (key := str(sample.key_expr)) != self.wake_key:
+                return key, sample
         return None
 
     def wake(self) -> None:

@@ -136,17 +136,17 @@ class ZenohTransport:
         """Handle every act in the inbox; with ``timeout_s``, first wait up to that long for one
         (or for a membership change). World thread only."""
         get = self._inbox.get_nowait
-        if timeout_s is not None and (sample := self._inbox.get(timeout_s)) is not None:
-            self._on_act(sample)
-        while (sample := get()) is not None:
-            self._on_act(sample)
+        if timeout_s is not None and (item := self._inbox.get(timeout_s)) is not None:
+            self._on_act(*item)
+        while (item := get()) is not None:
+            self._on_act(*item)
 
-    def _on_act(self, sample: zenoh.Sample) -> None:
-        """Decode, check and file one act sample (on the world thread, from ``_drain``)."""
+    def _on_act(self, key: str, sample: zenoh.Sample) -> None:
+        """Decode, check and file one act sample of key ``key`` (on the world thread, from ``_drain``)."""
         try:
-            key_rid = keys.robot_of(str(sample.key_expr))
+            key_rid = keys.robot_of(key)
             if key_rid not in self.expected:
-                self.drops.drop("unknown_robot", str(sample.key_expr))
+                self.drops.drop("unknown_robot", key)
                 return
             try:
                 rid, tick, cmd, rec = wire.decode_act(sample.payload.to_bytes(), self.n_bits)

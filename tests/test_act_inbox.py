@@ -25,8 +25,10 @@ def _first_from(client, inbox: ActInbox, rid: int) -> str:
     be on its way to the client); the key of the sample the inbox gave."""
     for _ in range(200):
         client.put(keys.act(C, rid), b"act")
-        if (sample := inbox.get(0.05)) is not None:
-            return str(sample.key_expr)
+        if (got := inbox.get(0.05)) is not None:
+            key, sample = got
+            assert key == str(sample.key_expr)
+            return key
     raise AssertionError("no act reached the inbox")
 
 
@@ -43,7 +45,7 @@ def test_acts_arrive_in_order_and_a_wake_up_ends_a_wait_without_being_an_act(rou
         inbox.wake()
         inbox.wake()
         router.put(keys.act(C, 7), b"act")  # delivered in this session, after the wake-ups
-        assert str(inbox.get_nowait().key_expr) == keys.act(C, 7), "wake-ups must be skipped"
+        assert inbox.get_nowait()[0] == keys.act(C, 7), "wake-ups must be skipped"
         assert inbox.get_nowait() is None
         woke = threading.Thread(target=inbox.wake)
         woke.start()  # from another thread, before or during the wait: either ends it

@@ -81,8 +81,10 @@ def _record(rid: int, generation: int) -> GenerationRecord:
     return GenerationRecord(rid, generation, 10.0, 50.0, 50.0, "0" * N_BITS, "0" * N_BITS, None, "none")
 
 
-def _act(rid: int, tick: int, rec: GenerationRecord | None = None, cmd: Command = Command(0)) -> _Sample:
-    return _Sample(keys.act("c", rid), wire.encode_act(rid, tick, cmd, rec))
+def _act(rid: int, tick: int, rec: GenerationRecord | None = None, cmd: Command = Command(0)) -> tuple[str, _Sample]:
+    """(key, sample) of robot ``rid``'s act, as the act inbox hands them on."""
+    key = keys.act("c", rid)
+    return key, _Sample(key, wire.encode_act(rid, tick, cmd, rec))
 
 
 def _sense(tick: int) -> Sense:
@@ -104,7 +106,7 @@ class _Robots:
 
     def answer(self, rid: int, tick: int) -> None:
         if rid not in self.silent:
-            self.t._on_act(_act(rid, tick, self.records.get((rid, tick)), self.commands.get((rid, tick), Command(0))))
+            self.t._on_act(*_act(rid, tick, self.records.get((rid, tick)), self.commands.get((rid, tick), Command(0))))
 
     def tick(self, tick: int, robots=range(3)) -> dict:
         return self.t.exchange(tick, {rid: _sense(tick) for rid in robots})
@@ -117,9 +119,9 @@ def test_a_silent_robot_times_out_and_its_late_act_brings_it_back_with_its_recor
     assert t.take_dead() == [STUCK] and t.take_rejoined() == []
     assert t.counters() == {"dropped": {}, "deadlines_missed": 1, "deaths": 1, "rejoins": 0, "act_timeouts": 1}
     assert sorted(bots.tick(1, robots=(0, 1))) == [0, 1]
-    t._on_act(_act(STUCK, 0, _record(STUCK, 0)))  # its act for tick 0 after all, with a generation's record
+    t._on_act(*_act(STUCK, 0, _record(STUCK, 0)))  # its act for tick 0 after all, with a generation's record
     assert t.take_dead() == [] and t.take_rejoined() == [STUCK]
-    t._on_act(_act(STUCK, 0))  # the same tick again is no rejoin
+    t._on_act(*_act(STUCK, 0))  # the same tick again is no rejoin
     assert t.counters()["rejoins"] == 1 and t.counters()["dropped"] == {"wrong_tick": 1}
     # back in the lockstep: its next replies hand on the late act's record first, then its own
     bots.silent.clear()
@@ -135,7 +137,7 @@ def test_a_robot_done_behind_a_late_record_answers_until_both_records_are_handed
     bots = _Robots()
     t = bots.t
     bots.tick(0)  # the silent robot times out ...
-    t._on_act(_act(STUCK, 0, _record(STUCK, 0)))  # ... and its late act brings a record
+    t._on_act(*_act(STUCK, 0, _record(STUCK, 0)))  # ... and its late act brings a record
     assert t.take_dead() == [STUCK] and t.take_rejoined() == [STUCK]
     bots.silent.clear()
     bots.records[(STUCK, 1)] = _record(STUCK, 1)  # its last generation ends at tick 1
@@ -158,12 +160,12 @@ def test_the_last_membership_event_wins_whatever_the_colony_loop_has_taken():
         world_alive.update(t.take_rejoined())
 
     bots.tick(0)
-    t._on_act(_act(STUCK, 0))  # timed out, then back ...
+    t._on_act(*_act(STUCK, 0))  # timed out, then back ...
     gone = _Sample(keys.alive("c", STUCK), kind=zenoh.SampleKind.DELETE)
     t._on_alive(gone)  # ... then gone for good, all before the loop looked
     loop_takes()
     assert STUCK not in world_alive and STUCK not in t.alive
-    t._on_act(_act(STUCK, 0))  # a robot whose token is gone does not come back by an act
+    t._on_act(*_act(STUCK, 0))  # a robot whose token is gone does not come back by an act
     loop_takes()
     assert STUCK not in world_alive and STUCK not in t.alive
     t._on_alive(_Sample(keys.alive("c", STUCK)))  # its token is back
